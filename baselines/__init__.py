@@ -1,0 +1,1 @@
+"""Classical baselines (ORCA, CADRL) behind the evaluation policy interface."""

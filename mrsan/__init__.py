@@ -1,0 +1,17 @@
+"""mrsan: multi-robot cooperative socially-aware navigation (a SAMARL reimplementation)."""
+
+__version__ = "0.1.0"
+
+
+def make_env(**overrides):
+    """Build the ``mrsan/CircleCrossing-v0`` PettingZoo ParallelEnv.
+
+    Keyword arguments are the env config's YAML keys (see ``mrsan.env.config.EnvConfig``)
+    plus ``render_mode``; unknown keys raise a ``ValueError`` naming the valid ones.
+    """
+    from mrsan.env.parallel_env import make_env as _make_env
+
+    return _make_env(**overrides)
+
+
+__all__ = ["make_env", "__version__"]

@@ -1,0 +1,1 @@
+"""The PettingZoo environment: config, observations, reward, rendering."""

@@ -1,0 +1,1 @@
+"""Evaluation: policy interface and registry, test suites, metrics, tables, plots."""

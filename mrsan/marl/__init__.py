@@ -1,0 +1,1 @@
+"""Multi-agent RL: vector adapter, MAPPO policy, training, callbacks."""

@@ -1,0 +1,1 @@
+"""SB3 features extractors, one per file."""

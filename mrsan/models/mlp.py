@@ -1,0 +1,116 @@
+"""Flat MLP extractors: the actor-side baseline and the centralized critic's default.
+
+``MLPExtractor`` concatenates the masked egocentric features of every frame and slot
+(plus the masks) and runs an MLP: no structure, for ablations and benchmarks.
+``GlobalMLPExtractor`` reads only ``global`` (the MAPPO critic's joint state, CTDE).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from mrsan.models.obs_layout import (
+    ENTITY_FEAT_DIM,
+    GLOBAL_KEY,
+    GLOBAL_ROBOT_DIM,
+    HUMANS_KEY,
+    SELF_FEAT_DIM,
+    ego_features,
+    obs_dims,
+    split_global,
+)
+
+
+def _mlp(in_dim: int, net_arch: Sequence[int], activation_fn: type[nn.Module]) -> nn.Sequential:
+    if len(net_arch) == 0:
+        raise ValueError("net_arch needs at least one layer (its last width is features_dim)")
+    layers: list[nn.Module] = []
+    for width in net_arch:
+        layers += [nn.Linear(in_dim, int(width)), activation_fn()]
+        in_dim = int(width)
+    return nn.Sequential(*layers)
+
+
+class MLPExtractor(BaseFeaturesExtractor):
+    """Flat baseline over the local observation (reads only the local keys).
+
+    Input = egocentric self features of all L frames, human and robot features of all
+    frames and slots (zero where masked) and the masks, concatenated.
+
+    :param observation_space: per-robot Dict space (with or without ``global``)
+    :param net_arch: hidden widths; the last one is ``features_dim``
+    :param activation_fn: activation class
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        net_arch: Sequence[int] = (256, 128),
+        activation_fn: type[nn.Module] = nn.ReLU,
+    ):
+        net_arch = tuple(int(w) for w in net_arch)
+        super().__init__(observation_space, net_arch[-1] if net_arch else 1)
+        dims = obs_dims(observation_space)
+        hist, m, k = dims.history, dims.num_humans, dims.num_other
+        self.input_dim = hist * (SELF_FEAT_DIM + 1) + hist * (m + k) * (ENTITY_FEAT_DIM + 1)
+        self.net = _mlp(self.input_dim, net_arch, activation_fn)
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        sf, sm, hf, hm, rf, rm = ego_features(observations)
+        b = sf.shape[0]
+        x = torch.cat(
+            [sf.reshape(b, -1), sm, hf.reshape(b, -1), hm.reshape(b, -1), rf.reshape(b, -1), rm.reshape(b, -1)],
+            dim=-1,
+        )
+        return self.net(x)
+
+
+class GlobalMLPExtractor(BaseFeaturesExtractor):
+    """MLP over the ``global`` joint state (the centralized critic; local keys ignored).
+
+    Besides the raw vector it derives, per robot, the goal offset g-p, its length and
+    cos/sin(theta), and puts *this* robot's row (picked by the one-hot id) in front, so
+    the critic need not learn the indexing.
+
+    :param observation_space: Dict space with ``global`` (and ``humans`` to read M from),
+        or pass ``num_robots``/``num_humans`` explicitly
+    :param net_arch: hidden widths; the last one is ``features_dim``
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        net_arch: Sequence[int] = (256, 128),
+        activation_fn: type[nn.Module] = nn.Tanh,
+        num_robots: int | None = None,
+        num_humans: int | None = None,
+    ):
+        net_arch = tuple(int(w) for w in net_arch)
+        super().__init__(observation_space, net_arch[-1] if net_arch else 1)
+        g = observation_space[GLOBAL_KEY].shape[0]
+        if num_humans is None:
+            num_humans = observation_space[HUMANS_KEY].shape[1] if HUMANS_KEY in observation_space.spaces else None
+        if num_robots is None:
+            if num_humans is None:
+                raise ValueError("pass num_humans (the space has no 'humans' key to read it from)")
+            num_robots = obs_dims(observation_space).num_robots
+        self.num_robots, self.num_humans = int(num_robots), int(num_humans)
+        self.robot_row = GLOBAL_ROBOT_DIM + 5
+        self.input_dim = g + (self.num_robots + 1) * self.robot_row
+        self.net = _mlp(self.input_dim, net_arch, activation_fn)
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        gv = observations[GLOBAL_KEY].float()
+        robots, _humans, rid = split_global(gv, self.num_robots, self.num_humans)
+        dg = robots[..., 5:7] - robots[..., 0:2]
+        dist = torch.sqrt((dg * dg).sum(-1, keepdim=True) + 1e-8)
+        th = robots[..., 8:9]
+        rows = torch.cat([robots, dg, dist, torch.cos(th), torch.sin(th)], dim=-1)  # [B, N, 15]
+        own = (rid.unsqueeze(-1) * rows).sum(1)  # [B, 15]
+        b = gv.shape[0]
+        return self.net(torch.cat([gv, own, rows.reshape(b, -1)], dim=-1))

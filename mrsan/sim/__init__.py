@@ -1,0 +1,1 @@
+"""Numba kernels of the world: ORCA, robot dynamics, scenarios. No torch, no gym."""
