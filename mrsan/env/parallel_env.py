@@ -18,6 +18,7 @@ from pettingzoo import ParallelEnv
 
 from mrsan.env.config import EnvConfig, make_env_config
 from mrsan.env.observations import observation_shapes
+from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.env.world import COLL_HUMAN, COLL_ROBOT, BatchedWorld
 
 ENV_ID = "mrsan/CircleCrossing-v0"
@@ -76,12 +77,13 @@ class CircleCrossingEnv(ParallelEnv):
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode. ``seed`` fixes the test case; without it the next case seed is
-        drawn from the stream of the last seed given (or from entropy)."""
+        drawn (below ``TRAIN_SEED_LIMIT``, so never a test case) from the stream of the
+        last seed given, or from entropy."""
         if seed is not None:
             self._seed_rng = np.random.default_rng(seed)
             case_seed = int(seed)
         else:
-            case_seed = int(self._seed_rng.integers(0, 2**31 - 1))
+            case_seed = int(self._seed_rng.integers(0, TRAIN_SEED_LIMIT))
         self.case_seed = case_seed
         self.world.reset_env(0, case_seed)
         self.agents = list(self.possible_agents)

@@ -86,7 +86,7 @@ def _local_step(e, P, actions, waypoints,
                 rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
                 hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state,
                 pref, tmp_pos, tmp_vel, s_idx, s_dist, s_lines,
-                r_local, coll, min_hd, disc_steps, path_len, jerk_sum, reach_step, t):
+                r_local, coll, min_hd, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t):
     """One Δt for env e. Writes r_local[N], coll[e, :]; returns (any_collision, all_reached)."""
     N = rpos.shape[1]
     M = hpos.shape[1]
@@ -175,6 +175,7 @@ def _local_step(e, P, actions, waypoints,
             min_hd[e, i] = best
         if not parked[i] and best < P[P_DISC]:
             disc_steps[e, i] += 1
+            disc_sum[e, i] += best
         for j in range(i + 1, N):
             if parked[i] and parked[j]:
                 continue
@@ -196,8 +197,8 @@ def _step_kernel(P, actions, live,
                  rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
                  hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state,
                  pref, tmp_pos, tmp_vel, s_idx, s_dist, s_lines,
-                 rewards, reached_dec, coll, min_hd_dec, disc_steps, path_len, jerk_sum, reach_step,
-                 t, terminated, truncated, steps_done,
+                 rewards, reached_dec, coll, min_hd_dec, disc_steps, disc_sum, path_len, jerk_sum,
+                 reach_step, t, terminated, truncated, steps_done,
                  self_h, self_m, hum_h, hum_m, rob_h, rob_m, glob,
                  trace_r, trace_h, record):
     E = rpos.shape[0]
@@ -235,7 +236,7 @@ def _step_kernel(P, actions, live,
             any_coll, all_reached = _local_step(
                 e, P, actions, waypoints, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
                 hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state, pref, tmp_pos, tmp_vel,
-                s_idx, s_dist, s_lines, r_local, coll, min_hd_dec, disc_steps, path_len,
+                s_idx, s_dist, s_lines, r_local, coll, min_hd_dec, disc_steps, disc_sum, path_len,
                 jerk_sum, reach_step, t)
             steps_done[e] += 1
             for i in range(N):
@@ -307,6 +308,7 @@ class BatchedWorld:
         self.collision = np.zeros((E, N), np.int8)
         self.episode_min_human_distance = np.full((E, N), np.inf, f)
         self.discomfort_steps = np.zeros((E, N), np.int64)
+        self.discomfort_distance_sum = np.zeros((E, N), f)  # Σ d over discomfort steps
         self.path_length = np.zeros((E, N), f)
         self.jerk_sum = np.zeros((E, N), f)
         self.reach_step = np.full((E, N), -1, np.int64)
@@ -338,7 +340,7 @@ class BatchedWorld:
         self.rng_state[e] = case.rng_state
         for arr, val in ((self.rewards, 0.0), (self.reached_now, False), (self.collision, 0),
                          (self.min_human_distance, np.inf), (self.episode_min_human_distance, np.inf),
-                         (self.discomfort_steps, 0), (self.path_length, 0.0), (self.jerk_sum, 0.0),
+                         (self.discomfort_steps, 0), (self.discomfort_distance_sum, 0.0), (self.path_length, 0.0), (self.jerk_sum, 0.0),
                          (self.reach_step, -1)):
             arr[e] = val
         self.t[e] = 0
@@ -383,7 +385,7 @@ class BatchedWorld:
                      self.h_orca_r, self.h_vmax, self.rng_state, self._pref, self._tmp_pos,
                      self._tmp_vel, *self._scratch,
                      self.rewards, self.reached_now, self.collision, self.min_human_distance,
-                     self.discomfort_steps, self.path_length, self.jerk_sum, self.reach_step,
+                     self.discomfort_steps, self.discomfort_distance_sum, self.path_length, self.jerk_sum, self.reach_step,
                      self.t, self.terminated, self.truncated, self.steps_done,
                      o["self"], o["self_mask"], o["humans"], o["humans_mask"], o["robots"],
                      o["robots_mask"], o["global"], self.trace_robots, self.trace_humans, self.record)

@@ -1,0 +1,46 @@
+"""The ``mrsan`` command line: one subcommand per job, each implemented in its own module.
+
+Every command module exposes ``add_arguments(parser)`` and ``run(args) -> int``. Config and
+input errors print one line (``mrsan: error: …``) and exit 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from mrsan.typed_config import ConfigError
+
+# name -> (module, help)
+COMMANDS = {
+    "render": ("mrsan.commands.render", "write an animated GIF of one episode"),
+    "bench": ("mrsan.commands.bench", "throughput benchmarks (results/bench/)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mrsan", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text)
+        p.set_defaults(_module=module)
+        importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(importlib.import_module(args._module).run(args) or 0)
+    except (ConfigError, ValueError, FileNotFoundError) as err:
+        print(f"mrsan: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mrsan: interrupted; everything written so far is kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Implementations of the ``mrsan`` subcommands, one module each."""
