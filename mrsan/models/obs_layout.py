@@ -235,53 +235,50 @@ def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
     human_mask [B, L, M], robot_feat [B, L, K, 11], robot_mask [B, L, K])``, masks as
     float {0, 1}; entity masks are ANDed with ``self_mask``.
 
-    Self features per frame: goal g-p (2), |g-p| (1), unit goal direction (2),
-    velocity (2), speed (1), radius, v_pref (2), cos/sin(theta_t - theta_now) (2),
-    displacement p_t - p_now (2).
-    Entity features per frame: relative position (2), centre distance (1), surface
-    distance (1), velocity (2), radius (1), velocity relative to the robot (2),
-    position relative to the robot's current position (2).
+    Self features per frame (columns): x then y components of (goal g-p_t, velocity,
+    displacement p_t-p_now) (6), |g-p_t|, speed (2), unit goal direction (2),
+    cos/sin(theta_t - theta_now) (2), radius, v_pref (2).
+    Entity features per frame: x then y components of (relative position, velocity,
+    position relative to the robot's *current* position, velocity relative to the
+    robot) (8), centre distance, surface distance, radius (3).
     """
     import torch
 
     sm = obs[SELF_MASK_KEY].float()
-    s = obs[SELF_KEY].float() * sm.unsqueeze(-1)
-    cur = s[:, -1]  # [B, 9] current frame (zeros if it is masked)
-    th = cur[:, S_THETA]
-    c = torch.cos(th)[:, None]  # [B, 1]
-    sn = torch.sin(th)[:, None]
-
-    def rot(x, y, cc, ss):  # world -> robot frame
-        return cc * x + ss * y, cc * y - ss * x
-
-    px, py, vx, vy = s[..., S_PX], s[..., S_PY], s[..., S_VX], s[..., S_VY]
-    dgx, dgy = rot(s[..., S_GX] - px, s[..., S_GY] - py, c, sn)
-    gdist = torch.sqrt(dgx * dgx + dgy * dgy + eps)
-    rvx, rvy = rot(vx, vy, c, sn)
-    speed = torch.sqrt(vx * vx + vy * vy + eps)
-    dth = s[..., S_THETA] - th[:, None]
-    dpx, dpy = rot(px - cur[:, S_PX, None], py - cur[:, S_PY, None], c, sn)
-    self_feat = torch.stack(
-        [dgx, dgy, gdist, dgx / gdist, dgy / gdist, rvx, rvy, speed, s[..., S_RADIUS], s[..., S_VPREF],
-         torch.cos(dth), torch.sin(dth), dpx, dpy],
+    smu = sm.unsqueeze(-1)
+    s = obs[SELF_KEY].float() * smu  # [B, L, 9]
+    cur = s[:, -1:]  # [B, 1, 9] current frame (zeros if it is masked)
+    th = cur[..., S_THETA : S_THETA + 1]  # [B, 1, 1]
+    c, sn = torch.cos(th), torch.sin(th)
+    # x and y components of (goal - p, v, p - p_now), then one rotation for all three
+    sx = s[..., [S_GX, S_VX, S_PX]] - torch.cat([s[..., S_PX : S_PX + 1], torch.zeros_like(smu), cur[..., S_PX : S_PX + 1].expand_as(smu)], -1)
+    sy = s[..., [S_GY, S_VY, S_PY]] - torch.cat([s[..., S_PY : S_PY + 1], torch.zeros_like(smu), cur[..., S_PY : S_PY + 1].expand_as(smu)], -1)
+    rx, ry = c * sx + sn * sy, c * sy - sn * sx  # [B, L, 3]
+    norms = torch.sqrt(sx[..., :2] * sx[..., :2] + sy[..., :2] * sy[..., :2] + eps)  # |g - p|, speed
+    dth = s[..., S_THETA : S_THETA + 1] - th
+    self_feat = torch.cat(
+        [rx, ry, norms, rx[..., :1] / norms[..., :1], ry[..., :1] / norms[..., :1], torch.cos(dth), torch.sin(dth),
+         s[..., S_RADIUS : S_RADIUS + 1], s[..., S_VPREF : S_VPREF + 1]],
         dim=-1,
-    ) * sm.unsqueeze(-1)
+    ) * smu
 
-    c3, s3 = c[:, :, None], sn[:, :, None]  # [B, 1, 1]
+    c4, s4 = c.unsqueeze(-1), sn.unsqueeze(-1)  # [B, 1, 1, 1]
+    # (rel, v) -> (rel, v, rel + p_t - p_now, v - v_self): offsets [B, L, 1, 2, 2]
+    zero = torch.zeros_like(smu)
+    off_x = torch.cat([zero, zero, sx[..., 2:3], -s[..., S_VX : S_VX + 1]], -1).view(*smu.shape[:2], 1, 2, 2)
+    off_y = torch.cat([zero, zero, sy[..., 2:3], -s[..., S_VY : S_VY + 1]], -1).view(*smu.shape[:2], 1, 2, 2)
+    self_r = s[..., S_RADIUS : S_RADIUS + 1].unsqueeze(-1)  # [B, L, 1, 1]
 
     def entity(key: str, mkey: str):
-        m = obs[mkey].float() * sm.unsqueeze(-1)  # [B, L, E]
-        e = obs[key].float() * m.unsqueeze(-1)
-        rx, ry = e[..., E_RX], e[..., E_RY]
-        evx, evy = e[..., E_VX], e[..., E_VY]
-        rad = e[..., E_RADIUS]
-        d = torch.sqrt(rx * rx + ry * ry + eps)
-        qx, qy = rot(rx, ry, c3, s3)
-        wvx, wvy = rot(evx, evy, c3, s3)
-        uvx, uvy = rot(evx - vx.unsqueeze(-1), evy - vy.unsqueeze(-1), c3, s3)
-        nx, ny = rot(rx + (px - cur[:, S_PX, None]).unsqueeze(-1), ry + (py - cur[:, S_PY, None]).unsqueeze(-1), c3, s3)
-        surf = d - rad - s[..., S_RADIUS].unsqueeze(-1)
-        f = torch.stack([qx, qy, d, surf, wvx, wvy, rad, uvx, uvy, nx, ny], dim=-1) * m.unsqueeze(-1)
+        m = obs[mkey].float() * smu  # [B, L, E]
+        mu = m.unsqueeze(-1)
+        e = obs[key].float() * mu
+        lead = e.shape[:-1]
+        ex = (e[..., E_RX : E_VX + 1 : 2].unsqueeze(-2) + off_x).reshape(*lead, 4)  # x of rel, v, rel+dp, v-v_self
+        ey = (e[..., E_RY : E_VY + 1 : 2].unsqueeze(-2) + off_y).reshape(*lead, 4)
+        d = torch.sqrt((e[..., E_RX : E_RY + 1] ** 2).sum(-1, keepdim=True) + eps)
+        rad = e[..., E_RADIUS : E_RADIUS + 1]
+        f = torch.cat([c4 * ex + s4 * ey, c4 * ey - s4 * ex, d, d - rad - self_r, rad], dim=-1) * mu
         return f, m
 
     hf, hm = entity(HUMANS_KEY, HUMANS_MASK_KEY)
