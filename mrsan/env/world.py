@@ -268,6 +268,39 @@ def _step_kernel(P, actions, live,
                     self_h, self_m, hum_h, hum_m, rob_h, rob_m, glob)
 
 
+@njit(cache=True)
+def _reset_state(e, robot_pos, robot_goal, human_pos, human_goal, rpos, rvel, rtheta, rgoal,
+                 reached, racc, hpos, hvel, hgoal, rewards, reached_now, collision, min_hd,
+                 ep_min_hd, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t, steps_done,
+                 terminated, truncated):
+    """Put env e at the start of a case: robots at rest facing their goals, counters cleared."""
+    for i in range(rpos.shape[1]):
+        rpos[e, i] = robot_pos[i]
+        rgoal[e, i] = robot_goal[i]
+        rtheta[e, i] = math.atan2(robot_goal[i, 1] - robot_pos[i, 1], robot_goal[i, 0] - robot_pos[i, 0])
+        rvel[e, i] = 0.0
+        racc[e, i] = 0.0
+        reached[e, i] = False
+        rewards[e, i] = 0.0
+        reached_now[e, i] = False
+        collision[e, i] = 0
+        min_hd[e, i] = np.inf
+        ep_min_hd[e, i] = np.inf
+        disc_steps[e, i] = 0
+        disc_sum[e, i] = 0.0
+        path_len[e, i] = 0.0
+        jerk_sum[e, i] = 0.0
+        reach_step[e, i] = -1
+    for j in range(hpos.shape[1]):
+        hpos[e, j] = human_pos[j]
+        hgoal[e, j] = human_goal[j]
+        hvel[e, j] = 0.0
+    t[e] = 0
+    steps_done[e] = 0
+    terminated[e] = False
+    truncated[e] = False
+
+
 class BatchedWorld:
     """E circle-crossing episodes of one config, stepped together (see module docstring)."""
 
@@ -327,26 +360,14 @@ class BatchedWorld:
             rng, cfg.num_robots, cfg.num_humans, circle_radius=cfg.circle_radius,
             noise=cfg.spawn_noise, clearance=cfg.spawn_clearance,
             robot_radius=cfg.robot_radius, human_radius=cfg.human_radius)
-        self.rpos[e] = case.robot_pos
-        self.rgoal[e] = case.robot_goal
-        d = case.robot_goal - case.robot_pos
-        self.rtheta[e] = np.arctan2(d[:, 1], d[:, 0])
-        self.rvel[e] = 0.0
-        self.racc[e] = 0.0
-        self.reached[e] = False
-        self.hpos[e] = case.human_pos
-        self.hgoal[e] = case.human_goal
-        self.hvel[e] = 0.0
+        _reset_state(e, case.robot_pos, case.robot_goal, case.human_pos, case.human_goal,
+                     self.rpos, self.rvel, self.rtheta, self.rgoal, self.reached, self.racc,
+                     self.hpos, self.hvel, self.hgoal, self.rewards, self.reached_now,
+                     self.collision, self.min_human_distance, self.episode_min_human_distance,
+                     self.discomfort_steps, self.discomfort_distance_sum, self.path_length,
+                     self.jerk_sum, self.reach_step, self.t, self.steps_done, self.terminated,
+                     self.truncated)
         self.rng_state[e] = case.rng_state
-        for arr, val in ((self.rewards, 0.0), (self.reached_now, False), (self.collision, 0),
-                         (self.min_human_distance, np.inf), (self.episode_min_human_distance, np.inf),
-                         (self.discomfort_steps, 0), (self.discomfort_distance_sum, 0.0), (self.path_length, 0.0), (self.jerk_sum, 0.0),
-                         (self.reach_step, -1)):
-            arr[e] = val
-        self.t[e] = 0
-        self.steps_done[e] = 0
-        self.terminated[e] = False
-        self.truncated[e] = False
         for key, buf in self.obs.items():
             if key != "global":
                 buf[e] = 0.0

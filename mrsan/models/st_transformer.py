@@ -126,29 +126,63 @@ class SpatialBlock(nn.Module):
 
 
 class TemporalBlock(nn.Module):
-    """Attention along the history: the current frame queries all valid frames.
+    """Attention along the history: an entity's current-frame token queries all its valid frames.
 
-    ``x [B', L, d]``, ``mask [B', L]`` bool -> ``[B', d]``.
+    The frame tokens are linear embeddings of ``[features_t, one-hot(t)]`` (the one-hot
+    is a learned positional embedding), and keys/values are linear in the tokens, so
+    attention is computed in input space without materialising ``[B', L, d]`` keys and
+    values: ``score_t = (A_k^T q) . [x_t; e_t] + q . c_k`` and
+    ``out = A_v (sum_t w_t [x_t; e_t]) + c_v sum_t w_t``. This is exactly multi-head
+    attention over those tokens, at a fraction of the memory traffic (what bounds a
+    CPU here). A learned null key (zero value) keeps all-masked rows finite.
+
+    ``x [B', L, F]`` (zero where masked), ``query [B', d]``, ``mask [B', L]`` bool -> ``[B', d]``.
     """
 
-    def __init__(self, d_model: int, n_heads: int, history: int, ffn_mult: int = 2):
+    def __init__(self, in_dim: int, d_model: int, n_heads: int, history: int, ffn_mult: int = 2):
         super().__init__()
-        self.pos_emb = nn.Parameter(torch.randn(history, d_model) * 0.02)
-        self.attn = MaskedMultiheadAttention(d_model, n_heads, null_key=True)
+        if d_model % n_heads:
+            raise ValueError(f"d_model={d_model} must be divisible by n_heads={n_heads}")
+        self.in_dim, self.history, self.n_heads, self.d_head = in_dim, history, n_heads, d_model // n_heads
+        tok = in_dim + history
+        self.q_proj = nn.Linear(d_model, d_model)
+        self.k_in = nn.Linear(tok, d_model)  # key = A_k [x; e] + c_k
+        self.v_in = nn.Linear(tok, d_model)  # value = A_v [x; e] + c_v
+        self.null_k = nn.Parameter(torch.zeros(n_heads, self.d_head))
+        self.out_proj = nn.Linear(d_model, d_model)
         self.norm1 = nn.LayerNorm(d_model)
         self.ffn = FeedForward(d_model, ffn_mult)
         self.norm2 = nn.LayerNorm(d_model)
 
-    def forward(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        x = x + self.pos_emb
-        q = x[:, -1:]
-        y = self.norm1(q + self.attn(q, x, mask))
-        y = self.norm2(y + self.ffn(y))
-        return y[:, 0]
+    def attend(self, x: torch.Tensor, query: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The attention sublayer alone (before out_proj): ``[B', d]``."""
+        bp = x.shape[0]
+        h, dh, f = self.n_heads, self.d_head, self.in_dim
+        scale = 1.0 / math.sqrt(dh)
+        q = self.q_proj(query).view(bp, h, dh) * scale
+        a_k = self.k_in.weight.view(h, dh, -1)  # [h, dh, F+L]
+        qk = torch.einsum("bhd,hdf->bhf", q, a_k)  # [B', h, F+L]
+        scores = torch.matmul(qk[..., :f], x.transpose(1, 2)) + qk[..., f:]  # [B', h, L]
+        scores = scores + (q * self.k_in.bias.view(h, dh)).sum(-1, keepdim=True)
+        scores = scores.masked_fill(~mask.unsqueeze(1), float("-inf"))
+        null = (q * self.null_k).sum(-1, keepdim=True)  # [B', h, 1]
+        w = torch.softmax(torch.cat([null, scores], dim=-1), dim=-1)[..., 1:]  # [B', h, L]; null value = 0
+        agg = torch.cat([torch.matmul(w, x), w], dim=-1)  # [B', h, F+L]
+        out = torch.einsum("bhf,hdf->bhd", agg, self.v_in.weight.view(h, dh, -1))
+        out = out + self.v_in.bias.view(h, dh) * w.sum(-1, keepdim=True)
+        return out.reshape(bp, h * dh)
+
+    def forward(self, x: torch.Tensor, query: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        y = self.norm1(query + self.out_proj(self.attend(x, query, mask)))
+        return self.norm2(y + self.ffn(y))
 
 
 class CrossModalLayer(nn.Module):
-    """Each modality queries (own projection) the fused token set; residual + FFN."""
+    """Multi-modal cross-attention: each modality queries the fused token set.
+
+    ``queries [B, n_mod, d]`` (one summary token per modality, each with its own query
+    projection), ``fused [B, T, d]`` with ``mod_ids [T]`` and ``mask [B, T]`` bool.
+    """
 
     def __init__(self, d_model: int, n_heads: int, n_modalities: int, ffn_mult: int = 2):
         super().__init__()
@@ -162,12 +196,12 @@ class CrossModalLayer(nn.Module):
         self.ffn = FeedForward(d_model, ffn_mult)
         self.norm2 = nn.LayerNorm(d_model)
 
-    def forward(self, x: torch.Tensor, mod_ids: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        x = x + self.mod_emb[mod_ids]
-        q = torch.einsum("btd,tde->bte", x, self.q_weight[mod_ids]) + self.q_bias[mod_ids]
-        y = self.norm1(x + self.attn(x, x, mask, q=q))
-        y = self.norm2(y + self.ffn(y))
-        return y * mask.unsqueeze(-1).to(y.dtype)
+    def forward(self, queries: torch.Tensor, fused: torch.Tensor, mod_ids: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        queries = queries + self.mod_emb
+        fused = fused + self.mod_emb[mod_ids]
+        q = torch.einsum("bmd,mde->bme", queries, self.q_weight) + self.q_bias
+        y = self.norm1(queries + self.attn(queries, fused, mask, q=q))
+        return self.norm2(y + self.ffn(y))
 
 
 class TransformerLayer(nn.Module):
@@ -198,25 +232,27 @@ class _EntityBranch(nn.Module):
         super().__init__()
         self.embed = nn.Sequential(nn.Linear(ENTITY_FEAT_DIM, d_model), nn.ReLU(), nn.Linear(d_model, d_model))
         self.spatial = SpatialBlock(d_model, n_heads, ffn_mult, gcn_sigma)
-        self.temporal = TemporalBlock(d_model, n_heads, history, ffn_mult)
+        self.temporal = TemporalBlock(ENTITY_FEAT_DIM, d_model, n_heads, history, ffn_mult)
 
     def forward(self, self_tok: torch.Tensor, feat: torch.Tensor, mask: torch.Tensor):
-        """``self_tok [B, d]``, ``feat [B, L, E, F]``, ``mask [B, L, E]`` float.
+        """``self_tok [B, d]``, ``feat [B, L, E, F]`` (zero where masked), ``mask [B, L, E]`` float.
 
-        Returns (self_spatial [B, d], Y_S [B, E, d], Y_T [B, E, d], mask_S [B, E], mask_T [B, E]).
+        Returns (self token after the spatial block [B, d], Y_S [B, E, d], Y_T [B, E, d],
+        mask_S [B, E] (visible now), mask_T [B, E] (visible in some frame)), masked tokens zero.
         """
-        b, hist, e, _ = feat.shape
-        emb = self.embed(feat) * mask.unsqueeze(-1)  # [B, L, E, d]
-        m_now = mask[:, -1]  # [B, E]
+        b, hist, e, f = feat.shape
+        now = feat[:, -1]  # [B, E, F]
+        m_now = mask[:, -1]
+        emb = self.embed(now) * m_now.unsqueeze(-1)  # current-frame tokens [B, E, d]
+        d = emb.shape[-1]
         ones = torch.ones(b, 1, dtype=torch.bool, device=feat.device)
-        tokens = torch.cat([self_tok.unsqueeze(1), emb[:, -1]], dim=1)
-        pos = torch.cat([torch.zeros(b, 1, 2, dtype=feat.dtype, device=feat.device), feat[:, -1, :, 0:2]], dim=1)
+        tokens = torch.cat([self_tok.unsqueeze(1), emb], dim=1)
+        pos = torch.cat([feat.new_zeros(b, 1, 2), torch.stack([now[..., 0], now[..., 4]], dim=-1)], dim=1)
         sp = self.spatial(tokens, pos, torch.cat([ones, m_now > 0], dim=1))
         m_ever = mask.amax(dim=1)  # [B, E]
-        d = emb.shape[-1]
-        seq = emb.permute(0, 2, 1, 3).reshape(b * e, hist, d)
-        tm = self.temporal(seq, mask.permute(0, 2, 1).reshape(b * e, hist) > 0).reshape(b, e, d)
-        tm = tm * m_ever.unsqueeze(-1)
+        seq = feat.permute(0, 2, 1, 3).reshape(b * e, hist, f)
+        tm = self.temporal(seq, emb.reshape(b * e, d), mask.permute(0, 2, 1).reshape(b * e, hist) > 0)
+        tm = tm.reshape(b, e, d) * m_ever.unsqueeze(-1)
         return sp[:, 0], sp[:, 1:], tm, m_now, m_ever
 
 
@@ -249,31 +285,30 @@ class STTransformer(BaseFeaturesExtractor):
         self.history, self.num_humans, self.num_other = dims.history, dims.num_humans, dims.num_other
         self.d_model = d_model
         self.self_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, d_model), nn.ReLU(), nn.Linear(d_model, d_model))
-        self.self_temporal = TemporalBlock(d_model, n_heads, dims.history, ffn_mult)
+        self.self_temporal = TemporalBlock(SELF_FEAT_DIM, d_model, n_heads, dims.history, ffn_mult)
         self.humans = _EntityBranch(d_model, n_heads, dims.history, ffn_mult, gcn_sigma)
         self.robots = _EntityBranch(d_model, n_heads, dims.history, ffn_mult, gcn_sigma)
         self.cross = CrossModalLayer(d_model, n_heads, self.N_MODALITIES, ffn_mult)
         self.final = TransformerLayer(d_model, n_heads, ffn_mult)
         m, k = dims.num_humans, dims.num_other
-        # token order: [self_T, self_HS, self_RS] + HS(M) + HT(M) + RS(K) + RT(K)
+        # fused token order: [self_T, self_HS, self_RS] + HS(M) + HT(M) + RS(K) + RT(K)
         mod_ids = [0, 0, 0] + [1] * m + [2] * m + [3] * k + [4] * k
         self.register_buffer("mod_ids", torch.tensor(mod_ids, dtype=torch.long), persistent=False)
-        self.head = nn.Sequential(nn.Linear(5 * d_model + SELF_FEAT_DIM, features_dim), nn.ReLU())
+        self.head = nn.Sequential(nn.Linear(self.N_MODALITIES * d_model + SELF_FEAT_DIM, features_dim), nn.ReLU())
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         sf, sm, hf, hm, rf, rm = ego_features(observations)
-        b, m, k = sf.shape[0], hf.shape[2], rf.shape[2]
-        self_seq = self.self_embed(sf) * sm.unsqueeze(-1)
-        e = self.self_temporal(self_seq, sm > 0)  # [B, d] robot self-state token
-        e_h, hs, ht, hm_now, hm_ever = self.humans(e, hf, hm)
-        e_r, rs, rt, rm_now, rm_ever = self.robots(e, rf, rm)
-        tokens = torch.cat([e.unsqueeze(1), e_h.unsqueeze(1), e_r.unsqueeze(1), hs, ht, rs, rt], dim=1)
-        ones = torch.ones(b, 3, dtype=sf.dtype, device=sf.device)
-        maskf = torch.cat([ones, hm_now, hm_ever, rm_now, rm_ever], dim=1)
-        mask = maskf > 0
-        y = self.cross(tokens, self.mod_ids, mask)
-        y = self.final(y, mask)
-        hum = _masked_mean(y[:, 3 : 3 + 2 * m], maskf[:, 3 : 3 + 2 * m])
-        rob = _masked_mean(y[:, 3 + 2 * m :], maskf[:, 3 + 2 * m :])
-        pooled = torch.cat([y[:, :3].reshape(b, 3 * self.d_model), hum, rob, sf[:, -1]], dim=-1)
-        return self.head(pooled)
+        b = sf.shape[0]
+        now = sf[:, -1]
+        # robot self-state token: its current state queries its own history
+        e = self.self_temporal(sf, self.self_embed(now), sm > 0)  # [B, d]
+        e_h, hs, ht, hm_now, hm_ever = self.humans(e, hf, hm)  # Y_HS, Y_HT
+        e_r, rs, rt, rm_now, rm_ever = self.robots(e, rf, rm)  # Y_RS, Y_RT
+        fused = torch.cat([e.unsqueeze(1), e_h.unsqueeze(1), e_r.unsqueeze(1), hs, ht, rs, rt], dim=1)
+        maskf = torch.cat([sf.new_ones(b, 3), hm_now, hm_ever, rm_now, rm_ever], dim=1)
+        # one query per modality: self; HS/RS -> the self token after the spatial block
+        # (attention-pooled over that modality); HT/RT -> masked mean of the temporal tokens
+        queries = torch.stack([e, e_h, _masked_mean(ht, hm_ever), e_r, _masked_mean(rt, rm_ever)], dim=1)
+        y = self.cross(queries, fused, self.mod_ids, maskf > 0)  # [B, 5, d]
+        y = self.final(y, torch.ones(b, self.N_MODALITIES, dtype=torch.bool, device=y.device))
+        return self.head(torch.cat([y.reshape(b, self.N_MODALITIES * self.d_model), now], dim=-1))

@@ -29,40 +29,68 @@ class CircleCrossingCase:
 def sample_circle_crossing(rng: np.random.Generator, num_robots: int, num_humans: int, *,
                            circle_radius: float, noise: float, clearance: float,
                            robot_radius: float, human_radius: float) -> CircleCrossingCase:
-    """Draw starts and goals on a circle (antipodal goals, uniform noise of ±noise m per axis).
+    """Draw starts and goals on a circle: uniform angle, antipodal goal, uniform noise of
+    ±``noise`` m per axis on both.
 
     Each new agent's start keeps ``r_i + r_j + clearance`` from every earlier start and its
     goal the same from every earlier goal (robots first, then humans, all mutually clear).
+    The uniforms come from ``rng`` in chunks; the rejection loop itself runs in numba.
     """
-    radii = [robot_radius] * num_robots + [human_radius] * num_humans
-    starts: list[tuple[float, float]] = []
-    goals: list[tuple[float, float]] = []
-    for k, r in enumerate(radii):
-        for _ in range(MAX_TRIES):
-            angle = rng.uniform(0.0, 2.0 * math.pi)
-            n = rng.uniform(-noise, noise, size=4)
-            sx = circle_radius * math.cos(angle) + n[0]
-            sy = circle_radius * math.sin(angle) + n[1]
-            gx = -circle_radius * math.cos(angle) + n[2]
-            gy = -circle_radius * math.sin(angle) + n[3]
+    n = num_robots + num_humans
+    radii = np.empty(n)
+    radii[:num_robots] = robot_radius
+    radii[num_robots:] = human_radius
+    starts = np.empty((n, 2))
+    goals = np.empty((n, 2))
+    u = rng.random(_DRAWS * n * 4)
+    while True:
+        placed = _place_on_circle(u, radii, circle_radius, noise, clearance, starts, goals)
+        if placed == n:
+            break
+        if u.size >= _DRAWS * n * MAX_TRIES:
+            raise ValueError(f"could not place agent {placed} of {n} on a circle of radius "
+                             f"{circle_radius} m after {MAX_TRIES} tries per agent; use fewer agents "
+                             "or a larger circle")
+        u = np.concatenate([u, rng.random(u.size)])  # same prefix: the case stays a function of the seed
+    seed = np.uint64(rng.integers(0, 2**63 - 1, dtype=np.int64))
+    return CircleCrossingCase(starts[:num_robots], goals[:num_robots], starts[num_robots:],
+                              goals[num_robots:], seed)
+
+
+_DRAWS = 5  # uniforms per placement try: angle + 4 noise components
+
+
+@njit(cache=True)
+def _place_on_circle(u, radii, circle_radius, noise, clearance, starts, goals):
+    """Rejection-sample every agent from the uniforms ``u``; returns how many were placed."""
+    n = radii.shape[0]
+    idx = 0
+    for k in range(n):
+        placed = False
+        while idx + _DRAWS <= u.shape[0]:
+            angle = u[idx] * 2.0 * math.pi
+            sx = circle_radius * math.cos(angle) + (2.0 * u[idx + 1] - 1.0) * noise
+            sy = circle_radius * math.sin(angle) + (2.0 * u[idx + 2] - 1.0) * noise
+            gx = -circle_radius * math.cos(angle) + (2.0 * u[idx + 3] - 1.0) * noise
+            gy = -circle_radius * math.sin(angle) + (2.0 * u[idx + 4] - 1.0) * noise
+            idx += _DRAWS
             ok = True
             for j in range(k):
-                min_d = r + radii[j] + clearance
-                if (math.hypot(sx - starts[j][0], sy - starts[j][1]) < min_d
-                        or math.hypot(gx - goals[j][0], gy - goals[j][1]) < min_d):
+                min_d = radii[k] + radii[j] + clearance
+                if (math.hypot(sx - starts[j, 0], sy - starts[j, 1]) < min_d
+                        or math.hypot(gx - goals[j, 0], gy - goals[j, 1]) < min_d):
                     ok = False
                     break
             if ok:
-                starts.append((sx, sy))
-                goals.append((gx, gy))
+                starts[k, 0] = sx
+                starts[k, 1] = sy
+                goals[k, 0] = gx
+                goals[k, 1] = gy
+                placed = True
                 break
-        else:
-            raise ValueError(f"could not place agent {k} of {len(radii)} on a circle of radius "
-                             f"{circle_radius} m after {MAX_TRIES} tries; use fewer agents or a larger circle")
-    s = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
-    g = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
-    seed = np.uint64(rng.integers(0, 2**63 - 1, dtype=np.int64))
-    return CircleCrossingCase(s[:num_robots], g[:num_robots], s[num_robots:], g[num_robots:], seed)
+        if not placed:
+            return k
+    return n
 
 
 @njit(cache=True)

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``mrsan bench``: each writes JSON into results/bench/."""

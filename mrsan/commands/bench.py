@@ -1,0 +1,45 @@
+"""``mrsan bench env|train``: throughput benchmarks, written to results/bench/<name>.json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=["env", "train"], help="which benchmark")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--seconds", type=float, default=3.0, help="measuring time per case (env)")
+    p.add_argument("--out", help="output file (default results/bench/<what>.json)")
+
+
+def _table(results: dict) -> str:
+    lines = ["case            envs  env-steps/s  agent-steps/s"]
+    for c in results["cases"]:
+        name = f"{c['humans']}h&{c['robots']}r"
+        for w in c["world"]:
+            lines.append(f"world {name:9s} {w['num_envs']:4d} {w['env_steps_per_s']:12.0f} {w['agent_steps_per_s']:14.0f}")
+        p = c["parallel_env"]
+        lines.append(f"pettingzoo {name:4s} {1:4d} {p['env_steps_per_s']:12.0f} {p['agent_steps_per_s']:14.0f}")
+        for o in c["orca"]:
+            lines.append(f"orca {name:10s} {o['num_envs']:4d} {'':12s} {o['agent_steps_per_s']:14.0f}")
+        if c["rvo2_do_step"]:
+            lines.append(f"rvo2 doStep {name:3s} {1:4d} {'':12s} {c['rvo2_do_step']['agent_steps_per_s']:14.0f}")
+            lines.append(f"  ratios to RVO2: world(16) {c['ratio_world16_to_rvo2']:.2f}x, "
+                         f"orca(16) {c['ratio_orca16_to_rvo2']:.2f}x")
+    lines.append(f"fresh-process start (warm cache): {results['startup_s']:.2f} s")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.what == "env":
+        from mrsan.bench.env_bench import run_env_bench, write
+
+        results = run_env_bench(args.seconds)
+        path = write(results, args.out or "results/bench/env.json")
+        print(json.dumps(results, indent=2) if args.json else _table(results))
+        print(f"wrote {path}")
+        return 0
+    from mrsan.bench.train_bench import run_train_bench
+
+    return run_train_bench(args)

@@ -1,0 +1,183 @@
+"""Run a method on a list of case seeds and collect one row per episode.
+
+``evaluate(method, checkpoint, env_cfg, seeds)`` builds the method's policy through the
+registry, makes the env in the policy's ``action_mode`` (with the method's env
+overrides, e.g. ``perception: full``), and plays every seed: the policy sees only
+``strip_global(obs)``. With ``workers > 1`` the seeds are split into contiguous chunks
+played by a ``spawn`` process pool; every worker gets (method, checkpoint, env config
+dict, chunk), never live objects, and the rows come back in the order of ``seeds``, so
+any worker count gives the same table.
+
+Episode row (``ROW_COLUMNS`` then, for every robot i = 0 … N−1, ``ROBOT_COLUMNS``
+suffixed ``_i``; a CSV holds one configuration so N is fixed):
+
+* ``method``, ``config`` (suite name), ``seed``, ``outcome`` (success / collision_human /
+  collision_robot / timeout), ``success`` (bool), ``steps`` (local steps), ``time``
+  (steps · Δt, s), ``nav_time`` (time if success else NaN);
+* ``reached_i`` (bool), ``collision_i`` ("" / "human" / "robot"), ``path_length_i`` (m),
+  ``reach_time_i`` (s, NaN if not reached), ``t_min_i`` = |start − goal| / v_pref (s),
+  ``min_human_dist_i`` (minimum surface distance to any human over the episode, m;
+  negative = overlap, NaN without humans), ``discomfort_steps_i`` (non-parked steps with
+  surface distance < ``discomfort_dist``), ``discomfort_dist_sum_i`` (Σ of those
+  distances, m), ``jerk_i`` (Σ‖Δa‖/Δt over the episode / steps, m/s³).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from mrsan.env.config import EnvConfig, make_env_config
+from mrsan.env.world import COLL_HUMAN, COLL_ROBOT
+from mrsan.eval.policy import Policy, strip_global
+from mrsan.eval.registry import load_policy, method_env
+from mrsan.eval.suites import config_name
+
+ROW_COLUMNS = ("method", "config", "seed", "outcome", "success", "steps", "time", "nav_time")
+ROBOT_COLUMNS = ("reached", "collision", "path_length", "reach_time", "t_min", "min_human_dist",
+                 "discomfort_steps", "discomfort_dist_sum", "jerk")
+OUTCOMES = ("success", "collision_human", "collision_robot", "timeout")
+
+
+def robot_column(name: str, i: int) -> str:
+    return f"{name}_{i}"
+
+
+def columns(num_robots: int) -> list[str]:
+    return list(ROW_COLUMNS) + [robot_column(c, i) for i in range(num_robots) for c in ROBOT_COLUMNS]
+
+
+def num_robots_of(df: pd.DataFrame) -> int:
+    """N from the flattened per-robot columns of an episodes table."""
+    n = 0
+    while robot_column("path_length", n) in df.columns:
+        n += 1
+    return n
+
+
+def episode_env_config(method: str, env_cfg: EnvConfig, policy: Policy) -> EnvConfig:
+    """The env config a method's episodes run in: its env overrides and its action mode."""
+    cfg = method_env(method, env_cfg)
+    return cfg.replace(action_mode=policy.action_mode) if cfg.action_mode != policy.action_mode else cfg
+
+
+def run_episode(policy: Policy, env, seed: int, method: str | None = None,
+                config: str | None = None) -> dict[str, Any]:
+    """Play test case ``seed`` to the end with ``policy``; return its row (see module doc)."""
+    cfg: EnvConfig = env.unwrapped.cfg
+    policy.check_env(cfg)
+    policy.reset(cfg)
+    obs, _ = env.reset(seed=int(seed))
+    w = env.unwrapped.world
+    start = w.robot_states(0)
+    t_min = np.hypot(start[:, 5] - start[:, 0], start[:, 6] - start[:, 1]) / start[:, 7]
+    infos: dict = {}
+    while env.agents:
+        actions = policy.act(strip_global(obs))
+        obs, _, _, _, infos = env.step(actions)
+    outcome = next(iter(infos.values()))["outcome"]
+    dt = cfg.time_step
+    steps = int(w.t[0])
+    time = steps * dt
+    row: dict[str, Any] = {
+        "method": method if method is not None else policy.name,
+        "config": config if config is not None else config_name(cfg),
+        "seed": int(seed),
+        "outcome": outcome,
+        "success": outcome == "success",
+        "steps": steps,
+        "time": time,
+        "nav_time": time if outcome == "success" else math.nan,
+    }
+    for i in range(cfg.num_robots):
+        flags = int(w.collision[0, i])
+        reach = int(w.reach_step[0, i])
+        mind = float(w.episode_min_human_distance[0, i])
+        row[robot_column("reached", i)] = bool(w.reached[0, i])
+        row[robot_column("collision", i)] = ("human" if flags & COLL_HUMAN else
+                                             "robot" if flags & COLL_ROBOT else "")
+        row[robot_column("path_length", i)] = float(w.path_length[0, i])
+        row[robot_column("reach_time", i)] = reach * dt if reach >= 0 else math.nan
+        row[robot_column("t_min", i)] = float(t_min[i])
+        row[robot_column("min_human_dist", i)] = mind if math.isfinite(mind) else math.nan
+        row[robot_column("discomfort_steps", i)] = int(w.discomfort_steps[0, i])
+        row[robot_column("discomfort_dist_sum", i)] = float(w.discomfort_distance_sum[0, i])
+        row[robot_column("jerk", i)] = float(w.jerk_sum[0, i]) / steps if steps else 0.0
+    return row
+
+
+def _make_env(cfg: EnvConfig, render_mode: str | None = None):
+    from mrsan.env.parallel_env import CircleCrossingEnv
+
+    return CircleCrossingEnv(cfg, render_mode=render_mode)
+
+
+def _run_chunk(job: tuple[str, str | None, dict, Sequence[int], str]) -> list[dict[str, Any]]:
+    """Worker entry point: (method, checkpoint, env cfg dict, seeds, config name) -> rows."""
+    method, checkpoint, cfg_dict, seeds, name = job
+    env_cfg = make_env_config(cfg_dict)
+    policy = load_policy(method, checkpoint, env_cfg)
+    env = _make_env(episode_env_config(method, env_cfg, policy))
+    return [run_episode(policy, env, s, method, name) for s in seeds]
+
+
+def _chunks(seeds: Sequence[int], size: int) -> list[list[int]]:
+    return [list(seeds[i: i + size]) for i in range(0, len(seeds), size)]
+
+
+def evaluate(method: str, checkpoint: str | None, env_cfg: EnvConfig, seeds: Iterable[int],
+             workers: int = 1, progress: bool = True, policy: Policy | None = None) -> pd.DataFrame:
+    """One row per seed (in the order given) of ``method`` on ``env_cfg``.
+
+    ``env_cfg`` is the *evaluated configuration* (before the method's overrides); its
+    suite name fills the ``config`` column. ``policy`` (one process only) skips the
+    registry and uses that object.
+    """
+    seeds = [int(s) for s in seeds]
+    name = config_name(env_cfg)
+    workers = max(1, int(workers))
+    bar = _progress(len(seeds), f"{method} on {name}", progress)
+    rows: list[dict[str, Any]] = []
+    try:
+        if workers == 1 or len(seeds) <= 1 or policy is not None:
+            pol = policy if policy is not None else load_policy(method, checkpoint, env_cfg)
+            env = _make_env(episode_env_config(method, env_cfg, pol))
+            for s in seeds:
+                rows.append(run_episode(pol, env, s, method, name))
+                bar.update(1)
+        else:
+            import dataclasses
+
+            # fail fast (in this process, one clear line) if the method cannot load
+            load_policy(method, checkpoint, env_cfg)
+            cfg_dict = dataclasses.asdict(env_cfg)
+            size = max(1, min(25, math.ceil(len(seeds) / (workers * 4))))
+            jobs = [(method, checkpoint, cfg_dict, c, name) for c in _chunks(seeds, size)]
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(min(workers, len(jobs))) as pool:
+                for chunk_rows in pool.imap(_run_chunk, jobs):  # imap keeps the job order
+                    rows.extend(chunk_rows)
+                    bar.update(len(chunk_rows))
+    finally:
+        bar.close()
+    return pd.DataFrame(rows, columns=columns(env_cfg.num_robots))
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    if not enabled:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="ep", dynamic_ncols=True)
