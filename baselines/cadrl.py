@@ -38,7 +38,6 @@ each decides from its own observation only.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,6 +88,10 @@ class CADRLConfig:
     epsilon_start: float = 0.5
     epsilon_end: float = 0.1
     epsilon_decay: int = 4000
+    # --- value units (ours): the network outputs V / value_scale. SPEC §5 rewards are ~20x
+    # CrowdNav's (collision -20 vs -0.25, goal +10 vs +1); CrowdNav's SGD lr 0.01 diverges on
+    # them unscaled, so targets are divided by value_scale (20 = |collision|) for the network.
+    value_scale: float = 20.0
     # --- bookkeeping (ours) ---
     log_interval: int = 10            # RL episodes per CSV row
     checkpoint_minutes: float = 3.0   # wall-clock interval between checkpoints
@@ -113,7 +116,7 @@ class CADRLConfig:
         need(self.epsilon_decay >= 0, "epsilon_decay", "must be >= 0")
         for key in ("epsilon_start", "epsilon_end"):
             need(0.0 <= getattr(self, key) <= 1.0, key, "must be in [0, 1]")
-        for key in ("il_learning_rate", "rl_learning_rate", "checkpoint_minutes"):
+        for key in ("il_learning_rate", "rl_learning_rate", "checkpoint_minutes", "value_scale"):
             need(getattr(self, key) > 0.0, key, "must be > 0")
         need(0.0 <= self.momentum < 1.0, "momentum", "must be in [0, 1)")
         need(self.il_safety_space >= 0.0, "il_safety_space", "must be >= 0")
@@ -157,7 +160,8 @@ class ValueNetwork(nn.Module):
 
 
 def min_pair_value(model: nn.Module, pairs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """V(state) = min over valid pairs of V(pair): pairs [..., K, 13], mask [..., K] -> [...]."""
+    """min over valid pairs of the network output: pairs [..., K, 13], mask [..., K] -> [...]
+    (in network units: multiply by ``value_scale`` for V in reward units)."""
     v = model(pairs).squeeze(-1)
     v = v.masked_fill(~mask, float("inf"))
     return v.min(dim=-1).values
@@ -349,43 +353,45 @@ class CADRLPolicy(Policy):
         desired = np.zeros((R, 2))
         active = np.flatnonzero(~parked)
         if active.size:
-            v_pref = float(selfs[active[0], 7])
-            acts = self.action_space_for(v_pref)
+            # per-robot action sets: CrowdNav's speeds scale with each robot's own v_pref
+            acts = self.action_space_for(1.0)[None] * selfs[active, 7][:, None, None]   # [r, A, 2]
+            A = acts.shape[1]
             greedy = np.ones(active.size, dtype=bool)
             if eps > 0.0:
                 greedy = rng.random(active.size) >= eps
-                rand_idx = rng.integers(0, len(acts), size=active.size)
+                rand_idx = rng.integers(0, A, size=active.size)
                 index[active[~greedy]] = rand_idx[~greedy]
-            g = active[greedy]
+            g = np.flatnonzero(greedy)
             if g.size:
-                values = self.action_values(selfs[g], others[g], mask[g], human[g], acts)
-                index[g] = np.argmax(values, axis=1)
-            desired[active] = acts[index[active]]
+                values = self.action_values(selfs[active[g]], others[active[g]], mask[active[g]],
+                                            human[active[g]], acts[g])
+                index[active[g]] = np.argmax(values, axis=1)
+            desired[active] = acts[np.arange(active.size), index[active]]
         actions = {a: velocity_action(observations[a]["self"][-1], desired[r], cfg)
                    for r, a in enumerate(agents)}
         return {"actions": actions, "index": index, "pairs": pairs, "mask": mask, "parked": parked}
 
     def action_values(self, selfs, others, mask, human, acts) -> np.ndarray:
-        """[R, A] one-step lookahead value of every action for every robot."""
+        """[R, A] one-step lookahead value of every action (``acts`` [R, A, 2]) for every robot."""
         cfg = self.env_cfg
         dt = cfg.time_step
         R, K = mask.shape
-        A = len(acts)
+        A = acts.shape[1]
         # robot: ideal velocity of the action for one step
         nxt = np.broadcast_to(selfs[:, None, :], (R, A, 9)).copy()
-        nxt[..., 0] += acts[None, :, 0] * dt
-        nxt[..., 1] += acts[None, :, 1] * dt
-        nxt[..., 2] = acts[None, :, 0]
-        nxt[..., 3] = acts[None, :, 1]
+        nxt[..., 0] += acts[..., 0] * dt
+        nxt[..., 1] += acts[..., 1] * dt
+        nxt[..., 2] = acts[..., 0]
+        nxt[..., 3] = acts[..., 1]
         speed = np.hypot(selfs[:, 2], selfs[:, 3])
-        nxt[..., 8] = heading_after(selfs[:, None, 8], acts[None], speed[:, None], cfg)
+        nxt[..., 8] = heading_after(selfs[:, None, 8], acts, speed[:, None], cfg)
         # others: constant velocity
         onext = others.copy()
         onext[..., 0] += others[..., 2] * dt
         onext[..., 1] += others[..., 3] * dt
         # reward of the propagated state
         rel = others[:, None, :, :2] - selfs[:, None, None, :2]                   # [R,1,K,2]
-        rel_v = others[:, None, :, 2:4] - acts[None, :, None, :]                  # [R,A,K,2]
+        rel_v = others[:, None, :, 2:4] - acts[:, :, None, :]                     # [R,A,K,2]
         dmin = _closest_approach(np.broadcast_to(rel, rel_v.shape), rel_v, dt)    # [R,A,K]
         surf = dmin - selfs[:, None, None, 4] - others[:, None, :, 4]
         m = np.broadcast_to(mask[:, None, :], surf.shape)
@@ -404,7 +410,7 @@ class CADRLPolicy(Policy):
         pairs = rotate(nxt[:, :, None, :], onext[:, None, :, :]).astype(np.float32)   # [R,A,K,13]
         with torch.no_grad():
             v = self.model(torch.from_numpy(pairs)).squeeze(-1).numpy().astype(np.float64)
-        v = np.where(m, v, np.inf).min(-1)
+        v = np.where(m, v, np.inf).min(-1) * self.cfg.value_scale
         return reward + np.where(terminal, 0.0, self.gamma_bar * v)
 
 
@@ -462,4 +468,4 @@ def load_policy(checkpoint: str | Path | None, env_cfg: EnvConfig) -> CADRLPolic
 
 __all__ = ["CADRLConfig", "CADRLPolicy", "ValueNetwork", "build_action_space", "rotate",
            "load_policy", "make_cadrl_config", "make_policy", "read_checkpoint", "min_pair_value",
-           "JOINT_STATE_DIM", "JOINT_STATE_NAMES", "dataclasses"]
+           "JOINT_STATE_DIM", "JOINT_STATE_NAMES"]

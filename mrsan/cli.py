@@ -16,6 +16,10 @@ from mrsan.typed_config import ConfigError
 COMMANDS = {
     "render": ("mrsan.commands.render", "write an animated GIF of one episode"),
     "bench": ("mrsan.commands.bench", "throughput benchmarks (results/bench/)"),
+    "train": ("mrsan.commands.train", "train or resume a method from an experiment YAML"),
+    "eval": ("mrsan.commands.eval", "evaluate a method on a configuration's fixed test suite"),
+    "table": ("mrsan.commands.table", "build Table I from evaluation folders"),
+    "plot": ("mrsan.commands.plot", "figures: trajectories of one test case under several methods"),
 }
 
 

@@ -110,7 +110,7 @@ def run_episode(policy: Policy, env, seed: int, method: str | None = None,
     return row
 
 
-def _make_env(cfg: EnvConfig, render_mode: str | None = None):
+def make_eval_env(cfg: EnvConfig, render_mode: str | None = None):
     from mrsan.env.parallel_env import CircleCrossingEnv
 
     return CircleCrossingEnv(cfg, render_mode=render_mode)
@@ -121,7 +121,7 @@ def _run_chunk(job: tuple[str, str | None, dict, Sequence[int], str]) -> list[di
     method, checkpoint, cfg_dict, seeds, name = job
     env_cfg = make_env_config(cfg_dict)
     policy = load_policy(method, checkpoint, env_cfg)
-    env = _make_env(episode_env_config(method, env_cfg, policy))
+    env = make_eval_env(episode_env_config(method, env_cfg, policy))
     return [run_episode(policy, env, s, method, name) for s in seeds]
 
 
@@ -145,7 +145,7 @@ def evaluate(method: str, checkpoint: str | None, env_cfg: EnvConfig, seeds: Ite
     try:
         if workers == 1 or len(seeds) <= 1 or policy is not None:
             pol = policy if policy is not None else load_policy(method, checkpoint, env_cfg)
-            env = _make_env(episode_env_config(method, env_cfg, pol))
+            env = make_eval_env(episode_env_config(method, env_cfg, pol))
             for s in seeds:
                 rows.append(run_episode(pol, env, s, method, name))
                 bar.update(1)

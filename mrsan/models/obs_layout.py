@@ -263,22 +263,20 @@ def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
     ) * smu
 
     c4, s4 = c.unsqueeze(-1), sn.unsqueeze(-1)  # [B, 1, 1, 1]
-    # (rel, v) -> (rel, v, rel + p_t - p_now, v - v_self): offsets [B, L, 1, 2, 2]
-    zero = torch.zeros_like(smu)
-    off_x = torch.cat([zero, zero, sx[..., 2:3], -s[..., S_VX : S_VX + 1]], -1).view(*smu.shape[:2], 1, 2, 2)
-    off_y = torch.cat([zero, zero, sy[..., 2:3], -s[..., S_VY : S_VY + 1]], -1).view(*smu.shape[:2], 1, 2, 2)
+    # rotated offsets taking (rel, v) to (rel + p_t - p_now, v - v_self): [B, L, 1, 2]
+    off_x = torch.stack([rx[..., 2], -rx[..., 1]], dim=-1).unsqueeze(-2)
+    off_y = torch.stack([ry[..., 2], -ry[..., 1]], dim=-1).unsqueeze(-2)
     self_r = s[..., S_RADIUS : S_RADIUS + 1].unsqueeze(-1)  # [B, L, 1, 1]
 
     def entity(key: str, mkey: str):
         m = obs[mkey].float() * smu  # [B, L, E]
         mu = m.unsqueeze(-1)
         e = obs[key].float() * mu
-        lead = e.shape[:-1]
-        ex = (e[..., E_RX : E_VX + 1 : 2].unsqueeze(-2) + off_x).reshape(*lead, 4)  # x of rel, v, rel+dp, v-v_self
-        ey = (e[..., E_RY : E_VY + 1 : 2].unsqueeze(-2) + off_y).reshape(*lead, 4)
+        ex, ey = e[..., E_RX : E_VX + 1 : 2], e[..., E_RY : E_VY + 1 : 2]  # (rel, v) x and y components
+        qx, qy = c4 * ex + s4 * ey, c4 * ey - s4 * ex  # rotated rel, v
         d = torch.sqrt((e[..., E_RX : E_RY + 1] ** 2).sum(-1, keepdim=True) + eps)
         rad = e[..., E_RADIUS : E_RADIUS + 1]
-        f = torch.cat([c4 * ex + s4 * ey, c4 * ey - s4 * ex, d, d - rad - self_r, rad], dim=-1) * mu
+        f = torch.cat([qx, qx + off_x, qy, qy + off_y, d, d - rad - self_r, rad], dim=-1) * mu
         return f, m
 
     hf, hm = entity(HUMANS_KEY, HUMANS_MASK_KEY)

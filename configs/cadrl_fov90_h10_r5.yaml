@@ -1,0 +1,37 @@
+# CADRL (Chen et al. 2017, CrowdNav implementation) on the Table I column fov90_h10_r5.
+# Train: mrsan train configs/cadrl_fov90_h10_r5.yaml  (or python -m baselines.cadrl_train ...)
+# Numbers are CrowdNav's (policy.config, train.config) except the episode budgets, scaled
+# down to about 15 min of one CPU core: il_episodes 3000 -> 1000, rl_episodes 10000 -> 400,
+# epsilon_decay 4000 -> 160 (the same 40 % of training).
+name: cadrl_fov90_h10_r5
+method: cadrl
+env:
+  fov_deg: 90.0
+  num_humans: 10
+  num_robots: 5
+  action_mode: direct   # CADRL outputs a velocity; it goes through the SPEC §2 dynamics
+cadrl:
+  gamma: 0.9
+  mlp_dims: [150, 100, 100, 1]
+  speed_samples: 5
+  rotation_samples: 16
+  il_episodes: 1000
+  il_epochs: 50
+  il_learning_rate: 0.01
+  il_safety_space: 0.15
+  rl_episodes: 400
+  rl_learning_rate: 0.001
+  momentum: 0.9
+  batch_size: 100
+  train_batches: 100
+  sample_episodes: 1
+  target_update_interval: 50
+  capacity: 100000
+  epsilon_start: 0.5
+  epsilon_end: 0.1
+  epsilon_decay: 160
+  value_scale: 20.0
+  log_interval: 10
+  checkpoint_minutes: 3.0
+  resume_refill_episodes: 10
+  seed: 0

@@ -1,0 +1,14 @@
+# SAMARL-SRNN: DS-RNN structural RNN actor, MAPPO with a centralized critic.
+# Table I column: FOV 360 deg, 10 humans & 5 robots. MAPPO defaults (SPEC §6) live in
+# mrsan/marl/train_config.py; only what differs from them is written here.
+name: samarl_srnn_fov360_h10_r5
+method: samarl-srnn
+env:
+  fov_deg: 360
+  num_humans: 10
+  num_robots: 5
+model:
+  extractor: srnn
+  centralized_critic: true
+train:
+  env_steps: 10000000

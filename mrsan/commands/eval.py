@@ -1,0 +1,210 @@
+"""``mrsan eval``: evaluate one method on one configuration's fixed test suite.
+
+    mrsan eval --method orca --config configs/env/fov90_h10_r3.yaml --out results/eval/orca_fov90_h10_r3
+
+CONFIG is an experiment YAML (``mrsan.experiment``); its ``env:`` section is the
+configuration, its ``method:`` the default for ``--method`` and its optional ``eval:``
+section (keys: ``episodes``, ``workers``, ``suite``) the defaults for those flags.
+Writes, each atomically (temporary file + rename, so an interrupted run never leaves a
+half-written file over an older one):
+
+* ``OUT/episodes.csv`` — one row per test case (columns: ``mrsan.eval.runner``);
+* ``OUT/summary.json`` and ``OUT/summary.md`` — raw metrics with 95 % bootstrap CIs and
+  the social score "F_SC (reconstruction)" (``mrsan.eval.metrics``);
+* ``OUT/run.json`` — method, checkpoint, configuration name, requested and resolved env
+  config, suite seeds, git commit, command line, wall time, training budget of the
+  checkpoint (if its metadata says).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime as dt
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from mrsan.typed_config import ConfigError, from_mapping
+
+
+@dataclass(frozen=True)
+class EvalSection:
+    """The ``eval:`` section of an experiment file (CLI flags override it)."""
+
+    episodes: int = 500
+    workers: int = 1
+    suite: Literal["test", "validation"] = "test"
+
+    def validate(self) -> None:
+        if self.episodes < 1:
+            raise ConfigError(f"eval.episodes={self.episodes} is not allowed; must be >= 1")
+        if self.workers < 1:
+            raise ConfigError(f"eval.workers={self.workers} is not allowed; must be >= 1")
+
+
+# ------------------------------------------------------------------ shared helpers
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode) as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def write_json(path: str | Path, obj: Any) -> Path:
+    return write_atomic(path, json.dumps(obj, indent=2, allow_nan=False, default=str) + "\n")
+
+
+def git_info() -> dict[str, Any]:
+    """Commit hash and dirty flag of the checkout this package runs from (None if not a repo)."""
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*a: str) -> str | None:
+        try:
+            out = subprocess.run(["git", *a], cwd=root, capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit, "dirty": bool(status) if status is not None else None}
+
+
+BUDGET_FILES = ("run.json", "metadata.json", "meta.json", "train.json")
+BUDGET_KEYS = ("env_steps", "total_env_steps", "budget_env_steps", "training_env_steps")
+
+
+def training_budget(checkpoint: str | None, policy: Any = None) -> dict[str, Any] | None:
+    """The training budget (environment steps) behind a checkpoint, if recorded.
+
+    Looked up, first hit wins: the policy's ``training_env_steps`` attribute; then in the
+    checkpoint's JSON metadata — ``<checkpoint>.json``, or ``run.json`` / ``metadata.json`` /
+    ``meta.json`` / ``train.json`` in the checkpoint folder (or the checkpoint itself if it
+    is a folder) — the key ``env_steps`` (or ``total_env_steps``, ``budget_env_steps``,
+    ``training_env_steps``), at top level or under ``train``.
+    """
+    steps = getattr(policy, "training_env_steps", None) if policy is not None else None
+    if isinstance(steps, (int, float)) and steps > 0:
+        return {"env_steps": int(steps), "source": "policy"}
+    if not checkpoint:
+        return None
+    ck = Path(checkpoint)
+    folder = ck if ck.is_dir() else ck.parent
+    candidates = [ck.with_name(ck.name + ".json")] + [folder / f for f in BUDGET_FILES]
+    for cand in candidates:
+        if not cand.is_file():
+            continue
+        try:
+            meta = json.loads(cand.read_text())
+        except (OSError, ValueError):
+            continue
+        for scope in (meta, meta.get("train") if isinstance(meta, dict) else None):
+            if isinstance(scope, dict):
+                for key in BUDGET_KEYS:
+                    v = scope.get(key)
+                    if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0:
+                        return {"env_steps": int(v), "source": str(cand)}
+    return None
+
+
+# ------------------------------------------------------------------ the command
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--method", help="registry name (orca, orca-full, cadrl, cadrl-full, samarl-ppo, "
+                   "samarl-srnn, samarl, or a registered one); default: the config's method")
+    p.add_argument("--checkpoint", default=None, help="checkpoint of a learned method")
+    p.add_argument("--config", required=True, help="experiment YAML with an env: section")
+    p.add_argument("--episodes", type=int, default=None, help="test cases (default 500 or eval.episodes)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default 1 or eval.workers)")
+    p.add_argument("--suite", choices=("test", "validation"), default=None,
+                   help="which fixed seed suite (default test)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mrsan.eval import registry
+    from mrsan.eval.metrics import summarize, summary_markdown
+    from mrsan.eval.runner import episode_env_config, evaluate
+    from mrsan.eval.suites import make_suite
+    from mrsan.experiment import load_experiment
+
+    exp = load_experiment(args.config)
+    section = from_mapping(EvalSection, exp.section("eval"), prefix="eval.")
+    method = args.method or exp.method
+    if not method:
+        raise ValueError(f"no method: pass --method or set method: in {args.config}")
+    spec = registry.get(method)
+    episodes = args.episodes if args.episodes is not None else section.episodes
+    workers = args.workers if args.workers is not None else section.workers
+    kind = args.suite or section.suite
+    if episodes < 1 or workers < 1:
+        raise ValueError("--episodes and --workers must be >= 1")
+    suite = make_suite(exp.env, episodes, kind)
+    out = Path(args.out)
+
+    started = dt.datetime.now(dt.timezone.utc)
+    t0 = time.perf_counter()
+    policy = registry.load_policy(method, args.checkpoint, exp.env)
+    resolved = episode_env_config(method, exp.env, policy)
+    df = evaluate(method, args.checkpoint, exp.env, suite.seeds, workers=workers,
+                  progress=not args.no_progress, policy=policy if workers == 1 else None)
+    wall = time.perf_counter() - t0
+    summary = summarize(df, t_max=resolved.time_limit, d_u=resolved.discomfort_dist)
+    summary["method"] = method
+    summary["config"] = suite.name
+    title = f"{spec.display} on {suite.name} ({kind} suite)"
+
+    run_meta = {
+        "method": method,
+        "label": spec.display,
+        "learned": spec.learned,
+        "privileged": spec.privileged,
+        "checkpoint": args.checkpoint,
+        "training_budget": training_budget(args.checkpoint, policy),
+        "config": suite.name,
+        "config_path": str(args.config),
+        "experiment": exp.name,
+        "suite": {"kind": kind, "index": suite.index, "episodes": len(suite),
+                  "first_seed": suite.seeds[0], "last_seed": suite.seeds[-1]},
+        "env": dataclasses.asdict(exp.env),
+        "resolved_env": dataclasses.asdict(resolved),
+        "workers": workers,
+        "git": git_info(),
+        "command": shlex.join(sys.argv),
+        "args": {k: v for k, v in vars(args).items() if not k.startswith("_")},
+        "python": platform.python_version(),
+        "started_utc": started.isoformat(timespec="seconds"),
+        "wall_time_s": round(wall, 3),
+    }
+    write_atomic(out / "episodes.csv", df.to_csv(index=False))
+    write_json(out / "summary.json", summary)
+    write_atomic(out / "summary.md", summary_markdown(summary, title))
+    write_json(out / "run.json", run_meta)
+    m = summary["metrics"]
+    sc = summary["social_score"]
+    print(f"{title}: success {100 * m['success_rate']['value']:.1f}%  "
+          f"{sc['label']} {sc['value']:.1f}  ({len(df)} episodes, {wall:.1f} s) -> {out}")
+    return 0

@@ -1,0 +1,314 @@
+"""Table I from evaluation folders, beside the paper's numbers (SPEC §8).
+
+Each evaluation folder (``mrsan eval --out DIR``) holds ``run.json`` (method, config)
+and ``summary.json`` (metrics). :func:`build_table` collects them into one entry per
+(method, configuration); :func:`table_markdown`, :func:`table_csv` and
+:func:`table_latex` render the paper's layout — success rate (%) and social score per
+method × configuration — with the paper's value beside ours in every cell, the raw
+metrics with 95 % CIs, and footnotes on privileged rows and training budgets. A method
+with no evaluation shows "not trained yet" (learned methods) or "not evaluated yet"
+(ORCA): never a number we did not measure.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mrsan.env.config import TABLE1_SETTINGS
+from mrsan.eval import registry
+from mrsan.eval.metrics import SOCIAL_LABEL
+
+# --- the paper's Table I (SPEC §8): reference data, the one place it lives ----------
+PAPER_CONFIGS = ("fov90_h10_r3", "fov90_h10_r5", "fov360_h10_r5")
+PAPER_TABLE1: dict[str, dict[str, tuple[int, int, int]]] = {
+    "orca": {"success_rate": (25, 21, 23), "social_score": (13, 8, 10)},
+    "cadrl": {"success_rate": (55, 54, 63), "social_score": (37, 31, 33)},
+    "samarl-ppo": {"success_rate": (72, 71, 72), "social_score": (68, 65, 67)},
+    "samarl-srnn": {"success_rate": (81, 82, 87), "social_score": (82, 75, 79)},
+    "samarl": {"success_rate": (93, 89, 95), "social_score": (94, 85, 91)},
+}
+"""Paper's Table I, in percent (success) and score points, per PAPER_CONFIGS column."""
+
+TABLE_METHODS = ("orca", "orca-full", "cadrl", "cadrl-full", "samarl-ppo", "samarl-srnn", "samarl")
+CONFIG_HEADERS = {"fov90_h10_r3": ("90°", "10&3"), "fov90_h10_r5": ("90°", "10&5"),
+                  "fov360_h10_r5": ("360°", "10&5")}
+RAW_METRICS = ("success_rate", "collision_human_rate", "collision_robot_rate", "timeout_rate",
+               "nav_time", "path_length", "min_human_dist", "discomfort_frequency", "jerk")
+
+
+def paper_value(method: str, config: str, key: str) -> int | None:
+    ref = PAPER_TABLE1.get(method)
+    if ref is None or config not in PAPER_CONFIGS:
+        return None
+    return ref[key][PAPER_CONFIGS.index(config)]
+
+
+@dataclass
+class Entry:
+    method: str
+    config: str
+    folder: str
+    run: dict[str, Any]
+    summary: dict[str, Any]
+
+    def metric(self, name: str) -> dict[str, Any]:
+        return self.summary.get("metrics", {}).get(name, {})
+
+    @property
+    def social(self) -> dict[str, Any]:
+        return self.summary.get("social_score", {})
+
+
+@dataclass
+class Table:
+    entries: dict[tuple[str, str], Entry] = field(default_factory=dict)
+    methods: list[str] = field(default_factory=list)
+    configs: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def get(self, method: str, config: str) -> Entry | None:
+        return self.entries.get((method, config))
+
+
+def load_entry(folder: str | Path) -> Entry:
+    folder = Path(folder)
+    run_path, sum_path = folder / "run.json", folder / "summary.json"
+    for p in (run_path, sum_path):
+        if not p.is_file():
+            raise FileNotFoundError(f"{p} does not exist; is {str(folder)!r} an `mrsan eval --out` folder?")
+    run = json.loads(run_path.read_text())
+    summary = json.loads(sum_path.read_text())
+    return Entry(str(run["method"]), str(run["config"]), str(folder), run, summary)
+
+
+def build_table(folders: list[str | Path]) -> Table:
+    t = Table()
+    for f in folders:
+        e = load_entry(f)
+        key = (e.method, e.config)
+        if key in t.entries:
+            t.warnings.append(f"{e.method} on {e.config}: {f} replaces {t.entries[key].folder}")
+        t.entries[key] = e
+    extra_m = sorted({m for m, _ in t.entries} - set(TABLE_METHODS))
+    t.methods = list(TABLE_METHODS) + extra_m
+    extra_c = sorted({c for _, c in t.entries} - set(TABLE1_SETTINGS))
+    t.configs = list(TABLE1_SETTINGS) + extra_c
+    return t
+
+
+# ------------------------------------------------------------------ cell helpers
+def _label(method: str) -> str:
+    try:
+        spec = registry.get(method)
+    except ValueError:
+        return method
+    return spec.display + ("†" if spec.privileged else "")
+
+
+def _learned(method: str) -> bool:
+    try:
+        return registry.get(method).learned
+    except ValueError:
+        return True
+
+
+def missing_text(method: str) -> str:
+    return "not trained yet" if _learned(method) else "not evaluated yet"
+
+
+def ours(entry: Entry | None, key: str) -> float | None:
+    """Our value in the table's unit: success rate in %, social score in points."""
+    if entry is None:
+        return None
+    v = entry.metric("success_rate").get("value") if key == "success_rate" else entry.social.get("value")
+    if v is None:
+        return None
+    return 100.0 * v if key == "success_rate" else float(v)
+
+
+def _f(x: float | None, digits: int = 1) -> str:
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
+
+
+def budget_text(table: Table, method: str) -> str:
+    """Training budget of a learned method's evaluated checkpoints (footnote text)."""
+    found = []
+    for c in table.configs:
+        e = table.get(method, c)
+        if e is None:
+            continue
+        b = e.run.get("training_budget")
+        if not b and e.run.get("checkpoint"):
+            from mrsan.commands.eval import training_budget
+
+            b = training_budget(e.run["checkpoint"])
+        found.append(f"{c}: " + (f"{b['env_steps']:.3g} env steps" if b else "unknown"))
+    return "; ".join(found) if found else "not trained yet"
+
+
+def footnotes(table: Table) -> list[str]:
+    notes = [
+        "Each cell: ours / paper (paper = the SAMARL paper's Table I; — = no paper value). "
+        "Success rate in %, joint success over the configuration's fixed 500-case test suite.",
+        f"Social score: {SOCIAL_LABEL}, our reconstruction of NaviSTAR's F_SC (SPEC §7); "
+        "the paper's exact formula was never published, so its numbers are not 1:1 comparable.",
+        "† privileged reference row (perception: full): robots see every agent within sensor "
+        "range regardless of FOV (SPEC §6). The paper has no such row.",
+    ]
+    for m in table.methods:
+        if _learned(m):
+            notes.append(f"Training budget, {_label(m).rstrip('†')}: {budget_text(table, m)}.")
+    extra = [c for c in table.configs if c not in PAPER_CONFIGS]
+    if extra:
+        notes.append("Configurations outside Table I (raw metrics only): " + ", ".join(extra) + ".")
+    return notes
+
+
+def _main_cells(table: Table, method: str, key: str) -> list[str]:
+    cells = []
+    for c in PAPER_CONFIGS:
+        e = table.get(method, c)
+        mine = missing_text(method) if e is None else _f(ours(e, key))
+        p = paper_value(method, c, key)
+        cells.append(f"{mine} / {p if p is not None else '—'}")
+    return cells
+
+
+def _ci_text(m: dict[str, Any], pct: bool) -> str:
+    k = 100.0 if pct else 1.0
+    v, lo, hi = m.get("value"), m.get("ci_low"), m.get("ci_high")
+    d = 1 if pct else 2
+    if v is None:
+        return "—"
+    return f"{_f(k * v, d)} [{_f(lo * k if lo is not None else None, d)}, {_f(hi * k if hi is not None else None, d)}]"
+
+
+# ------------------------------------------------------------------ renderers
+def table_markdown(table: Table) -> str:
+    heads = [f"{CONFIG_HEADERS[c][0]} {CONFIG_HEADERS[c][1]}" for c in PAPER_CONFIGS]
+    lines = ["# Table I: success rate and MR-SAN social score", "",
+             "| Method | " + " | ".join(f"SR {h}" for h in heads) + " | "
+             + " | ".join(f"F_SC {h}" for h in heads) + " |",
+             "|---" * (1 + 2 * len(heads)) + "|"]
+    for m in table.methods:
+        if m not in TABLE_METHODS and not any(table.get(m, c) for c in PAPER_CONFIGS):
+            continue
+        lines.append(f"| {_label(m)} | " + " | ".join(_main_cells(table, m, "success_rate")) + " | "
+                     + " | ".join(_main_cells(table, m, "social_score")) + " |")
+    lines += [""] + [f"{i + 1}. {n}" for i, n in enumerate(footnotes(table))]
+    # raw metrics
+    lines += ["", "## Raw metrics (value [95 % bootstrap CI])", "",
+              "| Method | Config | Episodes | Success % | Coll. human % | Coll. robot % | Timeout % | "
+              "Nav time s | Path length m | Min dist m | Discomfort % | Jerk m/s³ | "
+              f"{SOCIAL_LABEL} |", "|---" * 13 + "|"]
+    for m in table.methods:
+        for c in table.configs:
+            e = table.get(m, c)
+            if e is None:
+                continue
+            cells = [_ci_text(e.metric(k), pct=e.metric(k).get("unit") == "fraction") for k in RAW_METRICS]
+            s = e.social
+            sc = "—" if s.get("value") is None else (f"{_f(s['value'])} [{_f(s.get('ci_low'))}, "
+                                                      f"{_f(s.get('ci_high'))}]")
+            lines.append(f"| {_label(m)} | {c} | {e.summary.get('episodes', '?')} | " + " | ".join(cells)
+                         + f" | {sc} |")
+    return "\n".join(lines) + "\n"
+
+
+CSV_FIELDS = ["method", "label", "config", "status", "episodes", "folder", "checkpoint",
+              "training_env_steps", "success_rate", "success_rate_ci_low", "success_rate_ci_high",
+              "paper_success_rate", "social_score", "social_score_ci_low", "social_score_ci_high",
+              "paper_social_score"]
+
+
+def table_csv(table: Table) -> str:
+    fields = list(CSV_FIELDS)
+    for k in RAW_METRICS[1:]:
+        fields += [k, f"{k}_ci_low", f"{k}_ci_high"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    w.writeheader()
+    for m in table.methods:
+        for c in table.configs:
+            e = table.get(m, c)
+            if e is None and (m not in TABLE_METHODS or c not in PAPER_CONFIGS):
+                continue
+            row: dict[str, Any] = {"method": m, "label": _label(m), "config": c,
+                                   "paper_success_rate": paper_value(m, c, "success_rate"),
+                                   "paper_social_score": paper_value(m, c, "social_score")}
+            if e is None:
+                row["status"] = missing_text(m)
+            else:
+                b = e.run.get("training_budget") or {}
+                row.update(status="evaluated", episodes=e.summary.get("episodes"), folder=e.folder,
+                           checkpoint=e.run.get("checkpoint"), training_env_steps=b.get("env_steps"))
+                for k in RAW_METRICS:
+                    mm = e.metric(k)
+                    scale = 100.0 if mm.get("unit") == "fraction" else 1.0
+                    for suffix, src in (("", "value"), ("_ci_low", "ci_low"), ("_ci_high", "ci_high")):
+                        v = mm.get(src)
+                        row[k + suffix] = None if v is None else round(scale * v, 6)
+                s = e.social
+                for suffix, src in (("", "value"), ("_ci_low", "ci_low"), ("_ci_high", "ci_high")):
+                    v = s.get(src)
+                    row["social_score" + suffix] = None if v is None else round(v, 6)
+            w.writerow(row)
+    return buf.getvalue()
+
+
+def _tex(s: str) -> str:
+    return (s.replace("\\", "\\textbackslash{}").replace("&", "\\&").replace("%", "\\%")
+            .replace("_", "\\_").replace("#", "\\#").replace("°", "$^\\circ$").replace("†", "$^\\dagger$")
+            .replace("—", "--"))
+
+
+def table_latex(table: Table) -> str:
+    def cell(m: str, c: str, key: str) -> str:
+        e = table.get(m, c)
+        p = paper_value(m, c, key)
+        mine = ("\\textit{" + missing_text(m) + "}") if e is None else _f(ours(e, key))
+        return f"{mine} ({p if p is not None else '--'})"
+
+    lines = [
+        "% Table I: ours (paper). Generated by `mrsan table`; F_SC is our reconstruction (SPEC 7).",
+        "\\begin{table}[h]", "\\centering", "\\caption{Simulation results: ours (paper)}",
+        "\\begin{scriptsize}", "\\begin{tabular}{cccccccc}",
+        "\\hline & \\multicolumn{3}{c}{Success Rate} & & \\multicolumn{3}{c}{MR-SAN Social Score "
+        "(reconstruction)} \\\\",
+        "\\cline{2-4} \\cline{6-8} Methods & \\multicolumn{3}{c}{FOV\\&Human\\&Robot} & & "
+        "\\multicolumn{3}{c}{FOV\\&Human\\&Robot} \\\\",
+        "& " + " & ".join(_tex(CONFIG_HEADERS[c][0]) for c in PAPER_CONFIGS) + " & & "
+        + " & ".join(_tex(CONFIG_HEADERS[c][0]) for c in PAPER_CONFIGS) + " \\\\",
+        "& " + " & ".join(_tex(CONFIG_HEADERS[c][1]) for c in PAPER_CONFIGS) + " & & "
+        + " & ".join(_tex(CONFIG_HEADERS[c][1]) for c in PAPER_CONFIGS) + " \\\\",
+        "\\hline",
+    ]
+    for m in table.methods:
+        if m not in TABLE_METHODS and not any(table.get(m, c) for c in PAPER_CONFIGS):
+            continue
+        lines.append(_tex(_label(m)) + " & " + " & ".join(cell(m, c, "success_rate") for c in PAPER_CONFIGS)
+                     + " & & " + " & ".join(cell(m, c, "social_score") for c in PAPER_CONFIGS) + " \\\\")
+    lines += ["\\hline", "\\end{tabular}", "\\end{scriptsize}", "\\label{table:ours}", "\\end{table}"]
+    lines += ["% " + n for n in footnotes(table)]
+    return "\n".join(lines) + "\n"
+
+
+def write_table(table: Table, out_stem: str | Path) -> list[Path]:
+    """Write ``<out_stem>.md``, ``.csv`` and ``.tex`` atomically; returns the paths."""
+    from mrsan.commands.eval import write_atomic
+
+    stem = Path(out_stem)
+    paths = []
+    for suffix, text in ((".md", table_markdown(table)), (".csv", table_csv(table)),
+                         (".tex", table_latex(table))):
+        paths.append(write_atomic(stem.with_name(stem.name + suffix), text))
+    for w in table.warnings:
+        print(f"mrsan table: warning: {w}", file=sys.stderr)
+    return paths

@@ -1,0 +1,158 @@
+"""SB3 callbacks of a training run: env-step accounting, validation curve, checkpoints.
+
+``TrainingState`` is shared by the callbacks and saved with every checkpoint, so a resumed
+run continues its counters and its curve (``curve.csv``) without duplicate or lost rows.
+Checkpoints are taken at the start of a rollout, i.e. right after a PPO update, so the saved
+parameters have been trained on every env step counted so far.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from mrsan.env.config import EnvConfig
+from mrsan.marl.validation import run_validation
+from mrsan.run_info import atomic_write_json
+
+CURVE_FIELDS = ("env_steps", "agent_steps", "updates", "wall_s", "success_rate",
+                "collision_human_rate", "collision_robot_rate", "timeout_rate", "mean_return",
+                "mean_time_success", "train_success_rate")
+
+
+@dataclass
+class TrainingState:
+    env_steps: int = 0
+    next_eval_at: int = 0
+    updates: int = 0
+    wall_s: float = 0.0          # training wall time summed over all segments
+    segments: int = 0
+    recent_outcomes: list[str] = field(default_factory=list)
+
+    def save(self, path: Path) -> None:
+        atomic_write_json(path, asdict(self))
+
+    @classmethod
+    def load(cls, path: Path) -> "TrainingState":
+        return cls(**json.loads(Path(path).read_text()))
+
+
+class CurveWriter:
+    """Append-only ``curve.csv``; on resume, rows past the checkpoint are dropped first."""
+
+    def __init__(self, path: Path, keep_until_env_steps: int | None = None):
+        self.path = Path(path)
+        if keep_until_env_steps is not None and self.path.exists():
+            with self.path.open() as fh:
+                rows = [r for r in csv.DictReader(fh) if int(float(r["env_steps"])) <= keep_until_env_steps]
+            self._rewrite(rows)
+        elif not self.path.exists() or keep_until_env_steps is None:
+            self._rewrite([])
+
+    def _rewrite(self, rows) -> None:
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, CURVE_FIELDS)
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(tmp, self.path)
+
+    def append(self, row: dict) -> None:
+        with self.path.open("a", newline="") as fh:
+            csv.DictWriter(fh, CURVE_FIELDS).writerow({k: row.get(k, "") for k in CURVE_FIELDS})
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+class EnvStepCallback(BaseCallback):
+    """Counts environment steps (one Δt of a team) from the env's infos; logs both units."""
+
+    def __init__(self, state: TrainingState, num_copies: int, num_robots: int):
+        super().__init__()
+        self.state = state
+        self.num_copies = num_copies
+        self.num_robots = num_robots
+        self._t0 = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        infos = self.locals["infos"]
+        for k in range(self.num_copies):
+            info = infos[k * self.num_robots]
+            self.state.env_steps += int(info.get("env_steps", 0))
+            if "outcome" in info:
+                self.state.recent_outcomes = (self.state.recent_outcomes + [info["outcome"]])[-100:]
+        return True
+
+    def _on_rollout_end(self) -> None:
+        now = time.perf_counter()
+        self.state.wall_s += now - self._t0
+        self._t0 = now
+        self.logger.record("time/env_steps", self.state.env_steps)
+        self.logger.record("time/agent_steps", self.state.env_steps * self.num_robots)
+        self.logger.record("time/env_steps_per_s_total", self.state.env_steps / max(self.state.wall_s, 1e-9))
+        if self.state.recent_outcomes:
+            self.logger.record("rollout/success_rate",
+                               float(np.mean([o == "success" for o in self.state.recent_outcomes])))
+
+    def _on_training_end(self) -> None:
+        self.state.wall_s += time.perf_counter() - self._t0
+        self._t0 = time.perf_counter()
+
+
+class ValidationCallback(BaseCallback):
+    """Every ``every`` env steps, run the fixed validation suite; log it and append to the curve."""
+
+    def __init__(self, state: TrainingState, cfg: EnvConfig, seeds: np.ndarray, every: int,
+                 curve: CurveWriter, num_robots: int):
+        super().__init__()
+        self.state, self.cfg, self.seeds, self.every = state, cfg, seeds, every
+        self.curve = curve
+        self.num_robots = num_robots
+
+    def _predict(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        actions, _ = self.model.predict(obs, deterministic=True)
+        return actions
+
+    def evaluate_now(self) -> dict:
+        stats = run_validation(self._predict, self.cfg, self.seeds)
+        recent = self.state.recent_outcomes
+        row = dict(stats, env_steps=self.state.env_steps, agent_steps=self.state.env_steps * self.num_robots,
+                   updates=self.state.updates, wall_s=round(self.state.wall_s, 2),
+                   train_success_rate=float(np.mean([o == "success" for o in recent])) if recent else "")
+        for k, v in stats.items():
+            self.logger.record(f"val/{k}", v)
+        self.curve.append(row)
+        self.state.next_eval_at = self.state.env_steps + self.every
+        return row
+
+    def _on_rollout_start(self) -> None:
+        if len(self.seeds) and self.state.env_steps >= self.state.next_eval_at:
+            self.evaluate_now()
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class CheckpointCallback(BaseCallback):
+    """Saves model + VecNormalize + state every ``minutes`` (after an update) and at the end."""
+
+    def __init__(self, state: TrainingState, save_fn, minutes: float):
+        super().__init__()
+        self.state, self.save_fn, self.seconds = state, save_fn, minutes * 60.0
+        self._last = time.perf_counter()
+
+    def _on_rollout_start(self) -> None:
+        self.state.updates = int(getattr(self.model, "_n_updates", 0)) // max(int(self.model.n_epochs), 1)
+        if time.perf_counter() - self._last >= self.seconds:
+            self.save_fn()
+            self._last = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        return True

@@ -1,0 +1,202 @@
+"""Training a learned method (SAMARL, SAMARL-PPO, SAMARL-SRNN, …) with SB3 PPO / MAPPO.
+
+``train(experiment, out_dir)`` builds the shared-policy vec env, the MAPPO policy and the
+callbacks, then runs PPO until the budget in **environment steps** is spent. Running it
+again on the same ``out_dir`` resumes from the last checkpoint (model, optimizer,
+VecNormalize statistics, counters) and the curve continues. The run folder keeps the
+resolved config, the git hash and the command line of every segment.
+
+Layout of a run folder::
+
+    config.yaml          resolved experiment (env + model + ppo + train)
+    run.json             method, git hash, command line of each segment, budget
+    curve.csv            validation curve (env steps, agent steps, success, return …)
+    checkpoints/last.zip, last_vecnormalize.pkl, last_state.json
+    sb3/segment_K/       SB3 CSV + TensorBoard logs of segment K
+    final/model.zip, vecnormalize.pkl   when the budget is reached
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import signal
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import VecNormalize
+
+from mrsan.experiment import Experiment
+from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, TrainingState,
+                                  ValidationCallback)
+from mrsan.marl.train_config import LearnedMethod, learned_method
+from mrsan.marl.validation import validation_seeds
+from mrsan.marl.vec import make_vec_env
+from mrsan.run_info import atomic_write_json, provenance
+from mrsan.typed_config import ConfigError, to_dict
+
+NORM_OBS = False  # extractors scale their own inputs; VecNormalize handles returns only
+
+
+def policy_kwargs(method: LearnedMethod) -> dict:
+    from mrsan.models import GlobalMLPExtractor, get_extractor_class
+
+    m = method.model
+    return dict(features_extractor_class=get_extractor_class(m.extractor),
+                features_extractor_kwargs=dict(m.extractor_kwargs),
+                critic_extractor_class=GlobalMLPExtractor,
+                critic_extractor_kwargs=dict(m.critic_kwargs),
+                centralized_critic=m.centralized_critic,
+                net_arch=dict(pi=list(m.pi_layers), vf=list(m.vf_layers)),
+                log_std_init=m.log_std_init)
+
+
+def decision_gamma(exp: Experiment, method: LearnedMethod) -> float:
+    """Per-decision discount: a macro-action spans T steps of γ each (semi-MDP)."""
+    T = exp.env.steps_per_decision if method.ppo.semi_mdp_discount else 1
+    return exp.env.gamma ** T
+
+
+def resolved_config(exp: Experiment, method: LearnedMethod) -> dict:
+    return {"name": exp.name, "method": exp.method, "env": to_dict(exp.env), "model": to_dict(method.model),
+            "ppo": to_dict(method.ppo), "train": to_dict(method.train)}
+
+
+class _Run:
+    """Paths of one run folder."""
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.ckpt = out / "checkpoints"
+        self.model = self.ckpt / "last.zip"
+        self.vecnorm = self.ckpt / "last_vecnormalize.pkl"
+        self.state = self.ckpt / "last_state.json"
+        self.curve = out / "curve.csv"
+        self.config = out / "config.yaml"
+        self.run_json = out / "run.json"
+        self.final = out / "final"
+
+    def has_checkpoint(self) -> bool:
+        return self.model.exists() and self.state.exists()
+
+
+def _save_checkpoint(run: _Run, model: PPO, venv: VecNormalize, state: TrainingState) -> None:
+    run.ckpt.mkdir(parents=True, exist_ok=True)
+    tmp_model = run.ckpt / ".last.tmp.zip"
+    model.save(tmp_model)
+    tmp_vn = run.ckpt / ".last_vecnormalize.tmp.pkl"
+    venv.save(tmp_vn)
+    tmp_model.replace(run.model)
+    tmp_vn.replace(run.vecnorm)
+    state.save(run.state)  # last: a state file always describes a complete model + stats pair
+
+
+def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None, seed: int | None = None,
+          progress_bar: bool | None = None) -> Path:
+    """Train (or resume) ``exp`` into ``out_dir``; returns the folder. See module docstring."""
+    method = learned_method(exp)
+    overrides = {k: v for k, v in (("env_steps", env_steps), ("seed", seed)) if v is not None}
+    if overrides:
+        from mrsan.typed_config import from_mapping
+        from mrsan.marl.train_config import TrainConfig
+
+        method = LearnedMethod(method.model, method.ppo,
+                               from_mapping(TrainConfig, to_dict(method.train) | overrides, "train."))
+    tc, pc = method.train, method.ppo
+    run = _Run(Path(out_dir))
+    run.out.mkdir(parents=True, exist_ok=True)
+    resolved = resolved_config(exp, method)
+    resuming = run.has_checkpoint()
+    if resuming:
+        saved = yaml.safe_load(run.config.read_text())
+        for key in ("env", "model"):
+            if saved.get(key) != resolved[key]:
+                raise ConfigError(f"{run.out} holds a run with a different {key} section; "
+                                  "use another --out or the same config to resume")
+    atomic_write_json_yaml(run.config, resolved)
+    torch.set_num_threads(tc.torch_threads)
+
+    state = TrainingState.load(run.state) if resuming else TrainingState()
+    state.segments += 1
+    venv = make_vec_env(exp.env, tc.num_copies, tc.num_cpus)
+    venv.seed(tc.seed + 7919 * (state.segments - 1))
+    if resuming:
+        venv = VecNormalize.load(str(run.vecnorm), venv)
+        venv.training = True
+        model = PPO.load(run.model, env=venv, device="cpu")
+    else:
+        venv = VecNormalize(venv, norm_obs=NORM_OBS, norm_reward=tc.normalize_reward,
+                            gamma=decision_gamma(exp, method))
+        batch = pc.n_steps * venv.num_envs
+        from mrsan.marl.policies import MAPPOPolicy
+
+        model = PPO(MAPPOPolicy, venv, learning_rate=pc.learning_rate, n_steps=pc.n_steps,
+                    batch_size=math.ceil(batch / pc.minibatches), n_epochs=pc.n_epochs,
+                    gamma=decision_gamma(exp, method), gae_lambda=pc.gae_lambda, clip_range=pc.clip_range,
+                    ent_coef=pc.ent_coef, vf_coef=pc.vf_coef, max_grad_norm=pc.max_grad_norm,
+                    normalize_advantage=pc.normalize_advantage, policy_kwargs=policy_kwargs(method),
+                    seed=tc.seed, device="cpu", verbose=0)
+    model.set_logger(configure(str(run.out / "sb3" / f"segment_{state.segments}"), ["csv", "tensorboard"]))
+
+    info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
+    info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
+    info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
+    atomic_write_json(run.run_json, info)
+
+    curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
+    seeds = validation_seeds(tc.eval_episodes)
+    save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
+    step_cb = EnvStepCallback(state, tc.num_copies, exp.env.num_robots)
+    val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots)
+    callbacks = CallbackList([step_cb, val_cb, CheckpointCallback(state, save, tc.checkpoint_minutes)])
+
+    show_bar = tc.progress_bar if progress_bar is None else progress_bar
+    env_steps_per_rollout = pc.n_steps * tc.num_copies * exp.env.steps_per_decision
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        while state.env_steps < tc.env_steps:
+            rollouts = max(1, math.ceil((tc.env_steps - state.env_steps) / env_steps_per_rollout))
+            model.learn(rollouts * pc.n_steps * venv.num_envs, callback=callbacks,
+                        reset_num_timesteps=False, progress_bar=show_bar)
+            state.updates = model._n_updates // max(pc.n_epochs, 1)
+        if len(seeds) and (not curve_has(run.curve, state.env_steps)):
+            val_cb.evaluate_now()
+        save()
+    except KeyboardInterrupt:
+        save()
+        print(f"interrupted at {state.env_steps} env steps; checkpoint saved, rerun the same command to resume")
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        venv.close()
+    run.final.mkdir(exist_ok=True)
+    shutil.copy2(run.model, run.final / "model.zip")
+    shutil.copy2(run.vecnorm, run.final / "vecnormalize.pkl")
+    info = json.loads(run.run_json.read_text())
+    info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
+                wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))
+    atomic_write_json(run.run_json, info)
+    return run.out
+
+
+def curve_has(path: Path, env_steps: int) -> bool:
+    if not path.exists():
+        return False
+    lines = path.read_text().strip().splitlines()
+    return len(lines) > 1 and int(float(lines[-1].split(",")[0])) == env_steps
+
+
+def atomic_write_json_yaml(path: Path, data: dict) -> None:
+    from mrsan.run_info import atomic_write_text
+
+    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt

@@ -1,0 +1,81 @@
+"""Training configs: the ``model``, ``ppo`` and ``train`` sections of an experiment YAML.
+
+Defaults are the paper's MAPPO settings (SPEC §6): lr 5e-4 for actor and critic, 5 PPO
+epochs, one full-batch mini-batch per update, clip 0.2, entropy 0.01, output-layer gain
+0.01, γ 0.99, GAE λ 0.95, a budget of 1e7 environment steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from mrsan.experiment import Experiment
+from mrsan.typed_config import ConfigError, from_mapping
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    extractor: Literal["st_transformer", "srnn", "mlp"] = "st_transformer"
+    extractor_kwargs: dict[str, Any] = field(default_factory=dict)
+    centralized_critic: bool = True
+    critic_kwargs: dict[str, Any] = field(default_factory=dict)
+    pi_layers: tuple[int, ...] = (64,)
+    vf_layers: tuple[int, ...] = (64,)
+    log_std_init: float = -0.5
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    learning_rate: float = 5e-4
+    n_steps: int = 128            # decisions per vec-env index per rollout
+    n_epochs: int = 5
+    minibatches: int = 1          # the paper: one full-batch mini-batch per epoch
+    clip_range: float = 0.2
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    gae_lambda: float = 0.95
+    normalize_advantage: bool = True
+    # per-decision discount: gamma ** decision_interval in macro mode (semi-MDP)
+    semi_mdp_discount: bool = True
+
+    def validate(self) -> None:
+        if self.n_steps < 2:
+            raise ConfigError(f"ppo.n_steps={self.n_steps} must be >= 2")
+        if self.minibatches < 1:
+            raise ConfigError(f"ppo.minibatches={self.minibatches} must be >= 1")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    env_steps: int = 10_000_000    # budget in environment steps (one Δt of the whole team)
+    num_copies: int = 4            # env copies; the SB3 vec env has num_copies × N entries
+    num_cpus: int = 1
+    seed: int = 0
+    torch_threads: int = 1
+    eval_every_env_steps: int = 50_000
+    eval_episodes: int = 64
+    checkpoint_minutes: float = 5.0
+    normalize_reward: bool = True
+    progress_bar: bool = True
+
+    def validate(self) -> None:
+        for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"train.{key}={getattr(self, key)} must be >= 1")
+        if self.eval_episodes < 0:
+            raise ConfigError(f"train.eval_episodes={self.eval_episodes} must be >= 0")
+
+
+@dataclass(frozen=True)
+class LearnedMethod:
+    model: ModelConfig
+    ppo: PPOConfig
+    train: TrainConfig
+
+
+def learned_method(exp: Experiment) -> LearnedMethod:
+    return LearnedMethod(from_mapping(ModelConfig, exp.section("model"), "model."),
+                         from_mapping(PPOConfig, exp.section("ppo"), "ppo."),
+                         from_mapping(TrainConfig, exp.section("train"), "train."))

@@ -1,0 +1,62 @@
+"""Table I builder: our numbers beside the paper's, 'not trained yet' for missing methods."""
+
+import csv
+import io
+import json
+
+import pytest
+
+from mrsan.eval.table import PAPER_TABLE1, build_table, table_csv, table_latex, table_markdown, write_table
+
+
+def fake_eval(folder, method, config, sr, sc, learned=False, budget=None):
+    folder.mkdir(parents=True)
+    metric = {"value": sr, "ci_low": sr - 0.02, "ci_high": sr + 0.02, "unit": "fraction", "over": "episodes"}
+    summary = {"episodes": 500, "num_robots": 3, "outcomes": {"success": int(500 * sr)},
+               "metrics": {"success_rate": metric, "collision_human_rate": metric, "nav_time":
+                           {"value": 12.0, "ci_low": 11.0, "ci_high": 13.0, "unit": "s", "over": "x"}},
+               "social_score": {"label": "F_SC (reconstruction)", "value": sc, "ci_low": sc - 1, "ci_high": sc + 1}}
+    run = {"method": method, "config": config, "checkpoint": "ck.zip" if learned else None,
+           "training_budget": budget}
+    (folder / "summary.json").write_text(json.dumps(summary))
+    (folder / "run.json").write_text(json.dumps(run))
+    return folder
+
+
+def test_missing_methods_say_not_trained_yet(tmp_path):
+    dirs = [fake_eval(tmp_path / "a", "orca", "fov90_h10_r3", 0.032, -40.5),
+            fake_eval(tmp_path / "b", "orca-full", "fov90_h10_r3", 0.30, 12.25),
+            fake_eval(tmp_path / "c", "samarl", "fov360_h10_r5", 0.90, 80.0, learned=True,
+                      budget={"env_steps": 10_000_000})]
+    t = build_table(dirs)
+    md = table_markdown(t)
+    # ours beside the paper's
+    assert "| ORCA | 3.2 / 25 | not evaluated yet / 21 | not evaluated yet / 23 | -40.5 / 13 |" in md
+    assert "ORCA (full view)†" in md and "30.0 / —" in md
+    for label in ("CADRL", "SAMARL-PPO", "SAMARL-SRNN"):
+        row = next(line for line in md.splitlines() if line.startswith(f"| {label} |"))
+        assert row.count("not trained yet") == 6
+    samarl = next(line for line in md.splitlines() if line.startswith("| SAMARL |"))
+    assert "90.0 / 95" in samarl and "80.0 / 91" in samarl and "not trained yet / 93" in samarl
+    assert "SAMARL: fov360_h10_r5: 1e+07 env steps" in md
+    assert "Training budget, CADRL: not trained yet" in md
+    rows = list(csv.DictReader(io.StringIO(table_csv(t))))
+    by = {(r["method"], r["config"]): r for r in rows}
+    assert by[("cadrl", "fov90_h10_r5")]["status"] == "not trained yet"
+    assert by[("cadrl", "fov90_h10_r5")]["success_rate"] == ""
+    assert float(by[("orca", "fov90_h10_r3")]["success_rate"]) == pytest.approx(3.2)
+    assert int(by[("orca", "fov90_h10_r3")]["paper_success_rate"]) == 25
+    tex = table_latex(t)
+    assert "\\textit{not trained yet} (55)" in tex and "3.2 (25)" in tex
+    paths = write_table(t, tmp_path / "out" / "table1")
+    assert [p.name for p in paths] == ["table1.md", "table1.csv", "table1.tex"]
+
+
+def test_paper_reference_numbers():
+    assert PAPER_TABLE1["orca"] == {"success_rate": (25, 21, 23), "social_score": (13, 8, 10)}
+    assert PAPER_TABLE1["samarl"]["success_rate"] == (93, 89, 95)
+
+
+def test_bad_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="mrsan eval --out"):
+        build_table([tmp_path])
