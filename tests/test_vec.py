@@ -1,4 +1,4 @@
-"""The SuperSuit → SB3 adapter fixes every known bridge bug (see mrsan/marl/vec.py)."""
+"""The vec adapters (SuperSuit and native) fix every known SB3-bridge bug (mrsan/marl/vec.py)."""
 
 import warnings
 
@@ -12,6 +12,7 @@ from mrsan.env.parallel_env import CircleCrossingEnv
 from mrsan.marl.vec import derive_seed, make_vec_env
 
 CFG = EnvConfig(num_robots=3, num_humans=4)
+BACKENDS = ["supersuit", "native"]
 
 
 def first_positions(venv):
@@ -19,9 +20,12 @@ def first_positions(venv):
     return obs["self"][:, -1, :2].reshape(venv.num_copies, venv.num_robots, 2)
 
 
-@pytest.mark.parametrize("num_cpus", [1, 2])
-def test_seed_reaches_every_copy_and_copies_differ(num_cpus):
-    venv = make_vec_env(CFG, num_copies=4, num_cpus=num_cpus)
+LAYOUTS = [("supersuit", 1), ("supersuit", 2), ("native", 1)]
+
+
+@pytest.mark.parametrize("backend,num_cpus", LAYOUTS)
+def test_seed_reaches_every_copy_and_copies_differ(backend, num_cpus):
+    venv = make_vec_env(CFG, num_copies=4, num_cpus=num_cpus, backend=backend)
     try:
         venv.seed(11)
         pos = first_positions(venv)
@@ -34,15 +38,17 @@ def test_seed_reaches_every_copy_and_copies_differ(num_cpus):
         venv.close()
 
 
-def test_unseeded_copies_differ():
-    venv = make_vec_env(CFG, num_copies=3)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unseeded_copies_differ(backend):
+    venv = make_vec_env(CFG, num_copies=3, backend=backend)
     pos = first_positions(venv)
     assert len({tuple(p.ravel().round(5)) for p in pos}) == 3
 
 
-def test_ppo_seed_works_and_is_reproducible():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_ppo_seed_works_and_is_reproducible(backend):
     def run():
-        venv = make_vec_env(CFG, num_copies=2)
+        venv = make_vec_env(CFG, num_copies=2, backend=backend)
         model = PPO("MultiInputPolicy", venv, seed=5, n_steps=16, batch_size=32, n_epochs=1, device="cpu")
         model.learn(32)
         return model.policy.state_dict()["action_net.weight"].clone()
@@ -60,16 +66,18 @@ def run_until_done(venv, actions_fn):
     raise AssertionError("episode did not end")
 
 
-def test_time_limit_sets_truncated():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_time_limit_sets_truncated(backend):
     cfg = EnvConfig(num_robots=2, num_humans=0, time_limit=1.0)
-    venv = make_vec_env(cfg, num_copies=1)
+    venv = make_vec_env(cfg, num_copies=1, backend=backend)
     _, dones, infos = run_until_done(venv, lambda v: np.zeros((v.num_envs, 2), np.float32))
     assert dones.all()
     assert all(info["TimeLimit.truncated"] for info in infos)
 
 
-def test_collision_is_not_truncation_and_terminal_obs_are_per_robot():
-    venv = make_vec_env(EnvConfig(num_robots=3, num_humans=10), num_copies=1)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_collision_is_not_truncation_and_terminal_obs_are_per_robot(backend):
+    venv = make_vec_env(EnvConfig(num_robots=3, num_humans=10), num_copies=1, backend=backend)
     rng = np.random.default_rng(0)
     _, dones, infos = run_until_done(venv, lambda v: rng.uniform(-1, 1, (v.num_envs, 2)).astype(np.float32))
     assert not any(info["TimeLimit.truncated"] for info in infos)
@@ -80,8 +88,9 @@ def test_collision_is_not_truncation_and_terminal_obs_are_per_robot():
     assert not np.array_equal(terminal[0]["self"], terminal[1]["self"])
 
 
-def test_vecmonitor_and_vecnormalize_wrap_cleanly():
-    venv = make_vec_env(CFG, num_copies=2)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vecmonitor_and_vecnormalize_wrap_cleanly(backend):
+    venv = make_vec_env(CFG, num_copies=2, backend=backend)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         wrapped = VecNormalize(VecMonitor(venv), norm_obs_keys=["self", "humans", "robots", "global"])
@@ -97,3 +106,29 @@ def test_non_finite_action_is_a_clear_error():
     a[4, 1] = np.nan
     with pytest.raises(ValueError, match="copy 1, robot 1"):
         venv.step(a)
+
+
+def test_native_and_supersuit_backends_replay_the_same_episodes():
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (120, 6, 2)).astype(np.float32)
+    runs = []
+    for backend in BACKENDS:
+        venv = make_vec_env(CFG, num_copies=2, backend=backend)
+        venv.seed(4)
+        frames = [venv.reset()["self"]]
+        rewards, dones = [], []
+        for a in actions:
+            obs, r, d, _ = venv.step(a)
+            frames.append(obs["self"])
+            rewards.append(r)
+            dones.append(d)
+        runs.append((np.array(frames), np.array(rewards), np.array(dones)))
+        venv.close()
+    assert runs[0][2].any()  # episodes ended and auto-reset in between
+    for a, b in zip(*runs):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6)
+
+
+def test_unknown_backend_is_a_clear_error():
+    with pytest.raises(ValueError, match="'gpu'"):
+        make_vec_env(CFG, backend="gpu")

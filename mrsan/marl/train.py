@@ -24,7 +24,6 @@ import shutil
 import signal
 from pathlib import Path
 
-import numpy as np
 import torch
 import yaml
 from stable_baselines3 import PPO
@@ -124,7 +123,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
 
     state = TrainingState.load(run.state) if resuming else TrainingState()
     state.segments += 1
-    venv = make_vec_env(exp.env, tc.num_copies, tc.num_cpus)
+    venv = make_vec_env(exp.env, tc.num_copies, tc.num_cpus, tc.vec_backend)
     venv.seed(tc.seed + 7919 * (state.segments - 1))
     if resuming:
         venv = VecNormalize.load(str(run.vecnorm), venv)

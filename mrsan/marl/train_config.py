@@ -52,6 +52,7 @@ class TrainConfig:
     env_steps: int = 10_000_000    # budget in environment steps (one Δt of the whole team)
     num_copies: int = 4            # env copies; the SB3 vec env has num_copies × N entries
     num_cpus: int = 1
+    vec_backend: Literal["supersuit", "native"] = "supersuit"
     seed: int = 0
     torch_threads: int = 1
     eval_every_env_steps: int = 50_000

@@ -1,35 +1,32 @@
-"""Parameter-sharing vectorization: the ParallelEnv → a per-robot SB3 ``VecEnv``.
+"""Parameter-sharing vectorization: N robots × E env copies as one per-robot SB3 ``VecEnv``.
 
-The only module that imports SuperSuit. SuperSuit's own SB3 bridge is broken with SB3 2.x
-in ways that silently hurt learning, so ``make_vec_env`` uses SuperSuit's gymnasium-side
-machinery (``pettingzoo_env_to_vec_env_v1`` per env copy, concatenated in one process or
-across ``num_cpus`` processes) and ``SharedPolicyVecEnv`` is our own SB3 ``VecEnv`` on top:
+``TeamVecEnv`` is the SB3 side shared by both backends: VecEnv index = copy · N + robot,
+``seed()`` for ``PPO(seed=N)``, bool ``dones``, per-robot info dicts with
+``TimeLimit.truncated`` on truncation and each robot's own ``terminal_observation``, and
+``get_attr("render_mode")`` for VecMonitor/VecNormalize. Backends:
 
-- ``PPO(seed=N)`` works: ``seed()`` is implemented, and every env copy k derives its case
-  stream from (seed, k), so no two copies ever share a stream, with one process or many
-  (SuperSuit hands ``seed + process + env`` to each, which collides across processes, so
-  the base seed travels in the reset options instead and the layout does not matter);
-  without a seed, one entropy seed is drawn so copies still differ;
-- time-limit truncation sets ``TimeLimit.truncated`` so SB3 bootstraps the final value;
-- each robot's ``terminal_observation`` is its own (the env returns a fresh dict per robot);
-- ``dones`` are bool, infos are per-robot dicts, ``get_attr("render_mode")`` works for
-  VecMonitor and VecNormalize.
+- ``supersuit`` (``mrsan.marl.supersuit_vec``): ParallelEnv copies through SuperSuit's
+  ``pettingzoo_env_to_vec_env_v1`` + concatenation, optionally across processes;
+- ``native`` (``BatchedVecEnv`` here): all copies in one ``BatchedWorld``, one numba call per
+  step — the same episodes for the same seed, without the per-step dict plumbing.
 
-VecEnv index = copy · N + robot. Replace SuperSuit by swapping ``_supersuit_vector`` only.
+Env copy k's case stream is a function of (reset seed, k) in both, so copies never share a
+stream; without a seed one entropy seed is drawn.
 """
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any, Literal, Sequence
 
 import numpy as np
-from gymnasium import spaces
-from pettingzoo.utils.wrappers import BaseParallelWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from mrsan.env.config import EnvConfig
-from mrsan.env.parallel_env import CircleCrossingEnv
+from mrsan.env.parallel_env import CircleCrossingEnv, collision_kind, episode_outcome
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
+from mrsan.env.world import BatchedWorld
+
+Backend = Literal["native", "supersuit"]
 
 
 def derive_seed(seed: int, copy_index: int) -> int:
@@ -38,48 +35,10 @@ def derive_seed(seed: int, copy_index: int) -> int:
     return int(state % np.uint64(TRAIN_SEED_LIMIT))
 
 
-BASE_SEED_OPTION = "mrsan_base_seed"
+class TeamVecEnv(VecEnv):
+    """SB3 VecEnv of ``num_copies`` teams of N robots (see module docstring)."""
 
-
-class _CopySeeding(BaseParallelWrapper):
-    """Makes env copy k's case stream a function of (reset seed, k)."""
-
-    def __init__(self, env: CircleCrossingEnv, copy_index: int):
-        super().__init__(env)
-        self.copy_index = copy_index
-
-    def reset(self, seed: int | None = None, options: dict | None = None):
-        options = dict(options or {})
-        base = options.pop(BASE_SEED_OPTION, None)
-        if base is not None:  # ignore SuperSuit's per-process offsets: layout-independent seeds
-            seed = derive_seed(base, self.copy_index)
-        return self.env.reset(seed=seed, options=options or None)
-
-
-class _CopyFactory:
-    """Picklable constructor of env copy k (SuperSuit calls it, possibly in a subprocess)."""
-
-    def __init__(self, cfg: EnvConfig, copy_index: int):
-        self.cfg = cfg
-        self.copy_index = copy_index
-
-    def __call__(self):
-        import supersuit as ss
-
-        return ss.pettingzoo_env_to_vec_env_v1(_CopySeeding(CircleCrossingEnv(self.cfg), self.copy_index))
-
-
-def _supersuit_vector(cfg: EnvConfig, num_copies: int, num_cpus: int, obs_space, act_space):
-    from supersuit.vector import MakeCPUAsyncConstructor
-
-    fns = [_CopyFactory(cfg, k) for k in range(num_copies)]
-    return MakeCPUAsyncConstructor(min(num_cpus, num_copies))(fns, obs_space, act_space)
-
-
-class SharedPolicyVecEnv(VecEnv):
-    """SB3 VecEnv over ``num_copies`` env copies × N robots (see module docstring)."""
-
-    def __init__(self, cfg: EnvConfig, num_copies: int = 1, num_cpus: int = 1):
+    def __init__(self, cfg: EnvConfig, num_copies: int):
         if num_copies < 1:
             raise ValueError(f"num_copies={num_copies} must be >= 1")
         self.cfg = cfg
@@ -87,15 +46,19 @@ class SharedPolicyVecEnv(VecEnv):
         self.num_robots = cfg.num_robots
         template = CircleCrossingEnv(cfg)
         agent = template.possible_agents[0]
-        obs_space: spaces.Dict = template.observation_space(agent)
-        act_space: spaces.Box = template.action_space(agent)
-        self.render_mode = template.render_mode
-        self.venv = _supersuit_vector(cfg, num_copies, num_cpus, obs_space, act_space)
-        super().__init__(num_copies * cfg.num_robots, obs_space, act_space)
+        self.render_mode = None
+        super().__init__(num_copies * cfg.num_robots, template.observation_space(agent),
+                         template.action_space(agent))
         self._pending_seed: int | None = None
         self._actions: np.ndarray | None = None
 
-    # --- seeding / reset -------------------------------------------------------
+    # subclasses implement these two
+    def _reset_all(self, seed: int) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def step_wait(self):
+        raise NotImplementedError
+
     def seed(self, seed: int | None = None) -> Sequence[None | int]:
         self._pending_seed = None if seed is None else int(seed)
         return [self._pending_seed] * self.num_envs
@@ -105,53 +68,31 @@ class SharedPolicyVecEnv(VecEnv):
         if seed is None:  # never let the copies start as identical clones
             seed = int(np.random.SeedSequence().generate_state(1)[0])
         self._pending_seed = None
-        obs, infos = self.venv.reset(seed=seed, options={BASE_SEED_OPTION: seed})
-        self.reset_infos = [dict(i) for i in infos]
-        return self._copy_obs(obs)
+        return self._reset_all(seed)
 
-    # --- stepping --------------------------------------------------------------
     def step_async(self, actions: np.ndarray) -> None:
-        actions = np.asarray(actions, dtype=np.float32)
+        actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         if not np.all(np.isfinite(actions)):
             bad = int(np.argwhere(~np.isfinite(actions))[0][0])
             raise ValueError(f"action {actions[bad].tolist()!r} for vec index {bad} (copy {bad // self.num_robots}, "
                              f"robot {bad % self.num_robots}) is not finite")
         self._actions = actions
 
-    def step_wait(self):
-        obs, rewards, terms, truncs, infos = self.venv.step(self._actions)
-        terms = np.asarray(terms, dtype=bool)
-        truncs = np.asarray(truncs, dtype=bool)
-        dones = terms | truncs
-        out_infos = []
-        for i, info in enumerate(infos):
-            info = dict(info)
-            if dones[i]:
-                info["TimeLimit.truncated"] = bool(truncs[i] and not terms[i])
-            out_infos.append(info)
-        return self._copy_obs(obs), np.asarray(rewards, dtype=np.float32), dones, out_infos
-
-    def _copy_obs(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {k: np.array(v, dtype=np.float32, copy=True) for k, v in obs.items()}
-
-    # --- VecEnv plumbing -------------------------------------------------------
     def close(self) -> None:
-        self.venv.close()
+        pass
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         n = len(self._get_indices(indices))
-        if attr_name == "render_mode":
-            return [self.render_mode] * n
-        if attr_name in ("cfg", "num_robots"):
+        if attr_name in ("render_mode", "cfg", "num_robots"):
             return [getattr(self, attr_name)] * n
-        raise AttributeError(f"get_attr({attr_name!r}) is not available on the shared-policy vec env; "
+        raise AttributeError(f"get_attr({attr_name!r}) is not available on the team vec env; "
                              "available: render_mode, cfg, num_robots")
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError(f"set_attr({attr_name!r}) is not supported: env copies are built from one config")
 
     def env_method(self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs) -> list[Any]:
-        raise AttributeError(f"env_method({method_name!r}) is not supported on the shared-policy vec env")
+        raise AttributeError(f"env_method({method_name!r}) is not supported on the team vec env")
 
     def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
         return [False] * len(self._get_indices(indices))
@@ -160,6 +101,62 @@ class SharedPolicyVecEnv(VecEnv):
         return [None] * self.num_envs
 
 
-def make_vec_env(cfg: EnvConfig, num_copies: int = 4, num_cpus: int = 1) -> SharedPolicyVecEnv:
+class BatchedVecEnv(TeamVecEnv):
+    """All env copies in one BatchedWorld; copy k replays the ParallelEnv's episodes for
+    ``reset(seed=derive_seed(seed, k))`` and the case seeds that follow it."""
+
+    def __init__(self, cfg: EnvConfig, num_copies: int = 1):
+        super().__init__(cfg, num_copies)
+        self.world = BatchedWorld(cfg, num_copies)
+        self._streams: list[np.random.Generator] = []
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        return {k: v.reshape((self.num_envs,) + v.shape[2:]).copy() for k, v in self.world.obs.items()}
+
+    def _reset_all(self, seed: int) -> dict[str, np.ndarray]:
+        self._streams = []
+        for k in range(self.num_copies):
+            s = derive_seed(seed, k)
+            self._streams.append(np.random.default_rng(s))
+            self.world.reset_env(k, s)
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._obs()
+
+    def step_wait(self):
+        w, N = self.world, self.num_robots
+        w.step(self._actions.reshape(self.num_copies, N, -1).astype(np.float64))
+        done_copies = w.terminated | w.truncated
+        rewards = w.rewards.reshape(-1).astype(np.float32)
+        dones = np.repeat(done_copies, N)
+        infos = [{"env_steps": int(w.steps_done[i // N])} for i in range(self.num_envs)]
+        obs = self._obs()
+        for k in np.flatnonzero(done_copies):
+            outcome = episode_outcome(w.collision[k], bool(w.reached[k].all()))
+            truncated = bool(w.truncated[k] and not w.terminated[k])
+            for i in range(N):
+                info = infos[k * N + i]
+                info["outcome"] = outcome
+                info["collision"] = collision_kind(int(w.collision[k, i]))
+                info["TimeLimit.truncated"] = truncated
+                info["terminal_observation"] = {key: v[k * N + i].copy() for key, v in obs.items()}
+            w.reset_env(int(k), int(self._streams[k].integers(0, TRAIN_SEED_LIMIT)))
+        if done_copies.any():
+            fresh = self._obs()
+            for key in obs:
+                rows = np.repeat(done_copies, N)
+                obs[key][rows] = fresh[key][rows]
+        return obs, rewards, dones, infos
+
+
+def make_vec_env(cfg: EnvConfig, num_copies: int = 4, num_cpus: int = 1,
+                 backend: Backend = "supersuit") -> TeamVecEnv:
     """Per-robot SB3 VecEnv with parameter sharing over ``num_copies`` env copies."""
-    return SharedPolicyVecEnv(cfg, num_copies, num_cpus)
+    if backend == "native":
+        if num_cpus != 1:
+            raise ValueError(f"num_cpus={num_cpus}: the native backend runs in one process; use 1")
+        return BatchedVecEnv(cfg, num_copies)
+    if backend == "supersuit":
+        from mrsan.marl.supersuit_vec import SuperSuitVecEnv
+
+        return SuperSuitVecEnv(cfg, num_copies, num_cpus)
+    raise ValueError(f"vec backend {backend!r} is not known; choose 'native' or 'supersuit'")
