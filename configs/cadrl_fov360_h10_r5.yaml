@@ -1,8 +1,8 @@
 # CADRL (Chen et al. 2017, CrowdNav implementation) on the Table I column fov360_h10_r5.
 # Train: mrsan train configs/cadrl_fov360_h10_r5.yaml  (or python -m baselines.cadrl_train ...)
 # Numbers are CrowdNav's (policy.config, train.config) except the episode budgets, scaled
-# down to about 15 min of one CPU core: il_episodes 3000 -> 1000, rl_episodes 10000 -> 400,
-# epsilon_decay 4000 -> 160 (the same 40 % of training).
+# down to about 15 min of one CPU core: il_episodes 3000 -> 1000, rl_episodes 10000 -> 600,
+# epsilon_decay 4000 -> 240 (the same 40 % of training).
 name: cadrl_fov360_h10_r5
 method: cadrl
 env:
@@ -19,7 +19,7 @@ cadrl:
   il_epochs: 50
   il_learning_rate: 0.01
   il_safety_space: 0.15
-  rl_episodes: 400
+  rl_episodes: 600
   rl_learning_rate: 0.001
   momentum: 0.9
   batch_size: 100
@@ -29,7 +29,7 @@ cadrl:
   capacity: 100000
   epsilon_start: 0.5
   epsilon_end: 0.1
-  epsilon_decay: 160
+  epsilon_decay: 240
   value_scale: 20.0
   log_interval: 10
   checkpoint_minutes: 3.0

@@ -49,10 +49,10 @@ def test_all_success():
 
 
 def test_all_collision():
-    # K1 = 0: F_T = 0 and K2/K1 is taken with K1 = 1; the overlapping step (Σ d ≤ 0) gives σ := 1
+    # K1 = 0: no time or social credit without a success (F_T = F_SCC = 0)
     df = episodes(["collision_human", "collision_robot"], [[(None, 10.0, 1, -0.05), (None, 10.0, 0, 0.0)]])
     f_t = 0.0
-    f_scc = 1 - 0.5 * (1.0 + 1 / 1)
+    f_scc = 0.0
     f_f = -2 / 2
     assert social_score(df, T_MAX, D_U) == pytest.approx(100 * (0.35 * f_t + 0.65 * f_scc + 0.25 * f_f))
     assert social_score(df, T_MAX, D_U) == pytest.approx(-25.0)
@@ -70,17 +70,28 @@ def test_mixed_two_robots():
     df = episodes(outcomes, [r0, r1])
     k1 = 2
     f_f = -(1 + 1) / 4
-    # robot 0: three uncomfortable episodes
+    # robot 0: uncomfortable in three episodes, one of them a success (the only one that counts)
     f_t0 = 1 - ((11 - 10) / (50 - 10) + (20 - 10) / (50 - 10)) / 2
-    mean_sig0 = (sigma(0.45 / 0.9 - 1) + sigma(0.45 / 0.3 - 1) + sigma(0.45 / 0.2 - 1)) / 3
-    f_scc0 = 1 - 0.5 * (mean_sig0 + 3 / k1)
+    mean_sig0 = sigma(0.45 / 0.9 - 1)
+    f_scc0 = 1 - 0.5 * (mean_sig0 + 1 / k1)
     sc0 = 100 * (0.35 * f_t0 + 0.65 * f_scc0 + 0.25 * f_f)
     # robot 1: faster than t_min once (negative ratio, F_T stays below the clip), never uncomfortable
     f_t1 = 1 - ((15 - 10) / (50 - 10) + (10 - 11) / (50 - 11)) / 2
     sc1 = 100 * (0.35 * f_t1 + 0.65 * 1.0 + 0.25 * f_f)
-    assert sc0 == pytest.approx(14.683417, abs=1e-5)
+    assert sc0 == pytest.approx(54.167428, abs=1e-5)
     assert sc1 == pytest.approx(85.761218, abs=1e-5)
     assert social_score(df, T_MAX, D_U) == pytest.approx((sc0 + sc1) / 2, abs=1e-9)
+
+
+def test_literal_reading_is_unbounded_and_kept_only_for_diagnostics():
+    # 1 success, 3 uncomfortable episodes: literally K2/K1 = 3 and F_SCC < 0
+    outcomes = ["success", "collision_human", "collision_human", "collision_human"]
+    df = episodes(outcomes, [[(10.0, 10.0, 1, 0.45), (None, 10.0, 1, 0.45), (None, 10.0, 1, 0.45),
+                              (None, 10.0, 1, 0.45)]])
+    literal = social_terms(episode_arrays(df), T_MAX, D_U, k2_over="all")
+    assert literal["F_SCC"][0, 0] == pytest.approx(1 - 0.5 * (0.5 + 4 / 1))
+    bounded = social_terms(episode_arrays(df), T_MAX, D_U)
+    assert bounded["F_SCC"][0, 0] == pytest.approx(1 - 0.5 * (0.5 + 1 / 1))
 
 
 def test_f_t_is_clipped():

@@ -206,5 +206,6 @@ def run(args: argparse.Namespace) -> int:
     m = summary["metrics"]
     sc = summary["social_score"]
     print(f"{title}: success {100 * m['success_rate']['value']:.1f}%  "
-          f"{sc['label']} {sc['value']:.1f}  ({len(df)} episodes, {wall:.1f} s) -> {out}")
+          f"{sc['label']} {sc['value'] if sc['value'] is None else round(sc['value'], 1)}  "
+          f"({len(df)} episodes, {wall:.1f} s) -> {out}")
     return 0

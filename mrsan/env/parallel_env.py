@@ -126,6 +126,8 @@ class CircleCrossingEnv(ParallelEnv):
                 "collision": collision_kind(flags),
                 "collision_human": bool(flags & COLL_HUMAN),
                 "collision_robot": bool(flags & COLL_ROBOT),
+                # min surface distance to any human during this decision, while navigating
+                # (inf once parked: humans walk through parked robots)
                 "min_human_distance": float(w.min_human_distance[0, i]),
                 "env_steps": int(w.steps_done[0]),
             }

@@ -171,7 +171,7 @@ def _local_step(e, P, actions, waypoints,
                 coll[e, i] |= COLL_HUMAN
                 any_coll = True
         hd[i] = best
-        if best < min_hd[e, i]:
+        if not parked[i] and best < min_hd[e, i]:  # distances count while navigating only
             min_hd[e, i] = best
         if not parked[i] and best < P[P_DISC]:
             disc_steps[e, i] += 1

@@ -8,33 +8,35 @@ over ``N_BOOT`` = 2000 resamples of the episodes (RNG seed ``BOOT_SEED`` = 0), s
 are reproducible.
 
 Social score — "F_SC (reconstruction)". NaviSTAR never published F_SC as code; this is
-SPEC §7 term by term. For robot i over the episode set (d_u = ``discomfort_dist``,
-t_max = episode limit ``time_limit``):
+SPEC §7 term by term, with one deviation (README, Interpretations): K2 and the σ-mean are
+taken over the *successful* episodes, like F_T. Read literally (K2 over all episodes,
+K1 = successes), K2/K1 is unbounded — ORCA at 90° scored −11271 — so no score could be
+compared with the paper's 0–100 scale. For robot i over the episode set
+(d_u = ``discomfort_dist``, t_max = episode limit ``time_limit``):
 
 * F_T^i = clip(1 − mean_{successes} (t_i − t_min,i)/(t_max − t_min,i), 0, 1), with t_i the
   robot's own reach time and t_min,i = |start_i − goal_i| / v_pref;
-* F_SCC^i = 1 − ½·(mean_{uncomfortable episodes} σ(d_u / Σ_t d_t − 1) + K2^i / K1),
-  where an episode is *uncomfortable* for robot i if the robot ever came closer than
-  d_u to a human while navigating (``discomfort_steps_i > 0``; parked steps do not
-  count, the env does not accumulate them), Σ_t d_t is the sum of its surface distances
-  over its discomfort steps, K2^i the number of its uncomfortable episodes, σ the
-  logistic function;
+* F_SCC^i = 1 − ½·(mean_{uncomfortable successes} σ(d_u / Σ_t d_t − 1) + K2^i / K1),
+  where a success is *uncomfortable* for robot i if the robot ever came closer than d_u
+  to a human while navigating (``discomfort_steps_i > 0``; parked steps do not count),
+  Σ_t d_t is the sum of its surface distances over its discomfort steps, K2^i the number
+  of its uncomfortable successes (so K2/K1 ∈ [0, 1]), σ the logistic function;
 * F_F = −(collisions + timeouts) / episodes (episode outcomes, the same for every robot);
-* F_SC^i = 100·(0.35·F_T^i + 0.65·F_SCC^i + 0.25·F_F); F̂_SC = Σ_i F_SC^i / N.
+* F_SC^i = 100·(0.35·F_T^i + 0.65·F_SCC^i + 0.25·F_F); F̂_SC = Σ_i F_SC^i / N, so
+  F̂_SC ∈ [−25, 100].
 
 "Successes" are joint successes (every robot reached its goal, SPEC §7), so t_i exists
 for every robot of every success, and K1 = number of joint successes.
 
 Edge cases (our definitions, the paper gives none):
 
-* K1 = 0 (no success): F_T = 0 (no time credit without a success), and K2/K1 is
-  evaluated with K1 = 1 (the score is then finite and never better than with one
-  success; K2 = 0 still gives 0).
-* no uncomfortable episode (K2 = 0): the σ-mean is 0 (nothing to penalize).
-* Σ_t d_t ≤ 0 (possible only when the robot overlapped a human, i.e. collided, and
-  that overlap outweighs its other discomfort distances): σ(·) := 1, the limit of the
-  term as Σ_t d_t → 0⁺ (maximal discomfort).
-* No other clipping: F_SCC < 0 when K2 > K1 is the formula as written.
+* K1 = 0 (no success): F_T = 0 and F_SCC = 0 — no time or social credit without a
+  success — so F̂_SC = 25·F_F = −25 when every episode fails.
+* no uncomfortable success (K2 = 0): the σ-mean is 0 (nothing to penalize).
+* Σ_t d_t ≤ 0 (possible only after an overlap): σ(·) := 1, the limit of the term as
+  Σ_t d_t → 0⁺ (maximal discomfort).
+
+``social_terms(..., k2_over="all")`` keeps the literal reading for diagnostics.
 """
 
 from __future__ import annotations
@@ -93,7 +95,7 @@ def _logistic(x: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------ social score
 def social_terms(ep: dict[str, np.ndarray], t_max: float, d_u: float,
-                 counts: np.ndarray | None = None, k2_over: str = "all") -> dict[str, np.ndarray]:
+                 counts: np.ndarray | None = None, k2_over: str = "successes") -> dict[str, np.ndarray]:
     """Every term of F̂_SC; with ``counts`` [B, n] one value per bootstrap resample.
 
     Returns arrays shaped [B, N] (per robot) or [B] (F_F, K1, F_SC_hat); B = 1 without
@@ -122,7 +124,7 @@ def social_terms(ep: dict[str, np.ndarray], t_max: float, d_u: float,
     K2 = C @ unc  # [B, N]
     mean_sig = np.where(K2 > 0, _safe_ratio(C @ sig, K2), 0.0)
     k_ratio = K2 / np.maximum(K1, 1.0)[:, None]
-    F_SCC = 1.0 - 0.5 * (mean_sig + k_ratio)
+    F_SCC = np.where(K1[:, None] > 0, 1.0 - 0.5 * (mean_sig + k_ratio), 0.0)
     # F_F: collisions + timeouts over all episodes
     F_F = -(C @ fail) / C.sum(axis=1)
     F_SC = 100.0 * (W_T * F_T + W_SCC * F_SCC + W_F * F_F[:, None])

@@ -17,7 +17,8 @@ suffixed ``_i``; a CSV holds one configuration so N is fixed):
 * ``reached_i`` (bool), ``collision_i`` ("" / "human" / "robot"), ``path_length_i`` (m),
   ``reach_time_i`` (s, NaN if not reached), ``t_min_i`` = |start − goal| / v_pref (s),
   ``min_human_dist_i`` (minimum surface distance to any human over the episode, m;
-  negative = overlap, NaN without humans), ``discomfort_steps_i`` (non-parked steps with
+  negative = overlap, NaN without humans; the env counts parked steps too, so a robot
+  that reached its goal can show a negative value from a human walking through it), ``discomfort_steps_i`` (non-parked steps with
   surface distance < ``discomfort_dist``), ``discomfort_dist_sum_i`` (Σ of those
   distances, m), ``jerk_i`` (Σ‖Δa‖/Δt over the episode / steps, m/s³).
 """
