@@ -1,5 +1,8 @@
 """Fixed case-seed suites (SPEC §7): 500 test cases per configuration, the same for every method.
 
+The seed arithmetic lives in ``mrsan.env.seeds`` (training's validation needs it too and
+must not import the evaluation package); this module wraps it into ``Suite`` objects.
+
 Seed ranges (``mrsan.env.seeds``): training draws below ``TRAIN_SEED_LIMIT`` = 2^30;
 validation suites live in [2^30, 2^30 + 2^29), test suites in [2^30 + 2^29, 2^31). Each
 suite owns ``SUITE_SPAN`` = 2^20 consecutive seeds of its range:
@@ -25,23 +28,13 @@ method (macro actions) all get the very same seeds on one configuration.
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
 from dataclasses import dataclass
 from typing import Literal
 
-from mrsan.env.config import TABLE1_SETTINGS, EnvConfig
-from mrsan.env.seeds import SUITE_SPAN, TEST_SEED_BASE, VALIDATION_SEED_BASE
+from mrsan.env.config import EnvConfig
+from mrsan.env.seeds import (METHOD_KEYS, SLOTS, SUITE_SPAN, TEST_SEED_BASE,  # noqa: F401
+                             VALIDATION_SEED_BASE, scenario, suite_key, suite_seeds)
 
-METHOD_KEYS = frozenset({
-    "action_mode", "decision_interval", "perception", "history", "gamma",
-    "reward_all_reached", "reward_goal", "reward_collision", "discomfort_min_penalty",
-    "progress_weight",
-})
-"""EnvConfig keys that do not change which test case a seed makes."""
-
-SLOTS = (2 ** 29) // SUITE_SPAN  # suites per range
 DEFAULT_EPISODES = 500
 BASES = {"test": TEST_SEED_BASE, "validation": VALIDATION_SEED_BASE}
 
@@ -63,38 +56,15 @@ class Suite:
         return BASES[self.kind] + self.index * SUITE_SPAN
 
 
-def scenario(cfg: EnvConfig) -> dict:
-    """The keys/values that define the test cases of ``cfg`` (all but METHOD_KEYS)."""
-    return {k: v for k, v in dataclasses.asdict(cfg).items() if k not in METHOD_KEYS}
-
-
-def _table1_scenarios() -> list[tuple[str, dict]]:
-    return [(name, scenario(EnvConfig().replace(**setting))) for name, setting in TABLE1_SETTINGS.items()]
-
-
-def suite_key(cfg: EnvConfig) -> tuple[str, int]:
-    """(config name, slot index) of ``cfg``'s scenario."""
-    sc = scenario(cfg)
-    for index, (name, ref) in enumerate(_table1_scenarios()):
-        if sc == ref:
-            return name, index
-    digest = hashlib.sha256(json.dumps(sc, sort_keys=True).encode()).hexdigest()[:8]
-    n_table = len(TABLE1_SETTINGS)
-    return f"custom-{digest}", n_table + int(digest, 16) % (SLOTS - n_table)
-
-
 def config_name(cfg: EnvConfig) -> str:
     return suite_key(cfg)[0]
 
 
 def make_suite(cfg: EnvConfig, episodes: int = DEFAULT_EPISODES, kind: Kind = "test") -> Suite:
-    if kind not in BASES:
-        raise ValueError(f"suite kind {kind!r} is not allowed; choose one of {sorted(BASES)}")
-    if not 1 <= int(episodes) <= SUITE_SPAN:
+    if int(episodes) < 1:
         raise ValueError(f"episodes={episodes} is not allowed; a suite holds 1 to {SUITE_SPAN} cases")
     name, index = suite_key(cfg)
-    first = BASES[kind] + index * SUITE_SPAN
-    return Suite(name, kind, index, tuple(range(first, first + int(episodes))))
+    return Suite(name, kind, index, tuple(suite_seeds(cfg, episodes, kind)))
 
 
 def test_suite(cfg: EnvConfig, episodes: int = DEFAULT_EPISODES) -> Suite:

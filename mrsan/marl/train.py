@@ -149,7 +149,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     atomic_write_json(run.run_json, info)
 
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
-    seeds = validation_seeds(tc.eval_episodes)
+    seeds = validation_seeds(exp.env, tc.eval_episodes)
     save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
     step_cb = EnvStepCallback(state, tc.num_copies, exp.env.num_robots)
     val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots)

@@ -12,15 +12,15 @@ from typing import Callable
 import numpy as np
 
 from mrsan.env.config import EnvConfig
-from mrsan.env.seeds import VALIDATION_SEED_BASE
+from mrsan.env.seeds import suite_seeds
 from mrsan.env.world import COLL_HUMAN, COLL_ROBOT, BatchedWorld
 
 Predict = Callable[[dict[str, np.ndarray]], np.ndarray]
 
 
-def validation_seeds(n: int) -> np.ndarray:
-    """The validation suite: disjoint from training (below TRAIN_SEED_LIMIT) and test seeds."""
-    return VALIDATION_SEED_BASE + np.arange(n, dtype=np.int64)
+def validation_seeds(cfg: EnvConfig, n: int) -> np.ndarray:
+    """The config's validation suite: disjoint from training and test seeds."""
+    return np.asarray(suite_seeds(cfg, n, "validation"), dtype=np.int64)
 
 
 def run_validation(predict: Predict, cfg: EnvConfig, seeds: np.ndarray) -> dict[str, float]:

@@ -1,0 +1,270 @@
+"""MAPPO actor-critic policy for SB3's PPO: decentralized actor, centralized critic (CTDE).
+
+``MAPPOPolicy`` is an ``ActorCriticPolicy`` whose
+
+* actor reads only the robot's own local observation (:data:`LOCAL_KEYS`) through
+  ``features_extractor_class`` (default :class:`~mrsan.models.st_transformer.STTransformer`);
+* critic reads ``global`` through its own extractor ``critic_extractor_class`` (default
+  :class:`~mrsan.models.mlp.GlobalMLPExtractor`), so actor and critic share no parameter.
+
+``centralized_critic=False`` gives the SAMARL-PPO row: the critic is a separate
+extractor of the actor's class on the local observation.
+
+Execution needs only the local keys: :meth:`MAPPOPolicy.actor_forward` takes a dict of
+local tensors, :meth:`MAPPOPolicy.predict_local` takes numpy, and
+:meth:`MAPPOPolicy.actor_module` returns an :class:`ActorModule` (an ``nn.Module``
+sharing the actor's parameters) that ``torch.export.export`` can export.
+
+Paper settings (§V-A): :data:`PAPER_PPO_KWARGS`. The action head's output gain 0.01 is
+SB3's default with ``ortho_init=True`` (which also re-initialises every ``nn.Linear``
+inside the extractors, orthogonal with gain sqrt(2) and zero bias).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.distributions import (
+    BernoulliDistribution,
+    CategoricalDistribution,
+    DiagGaussianDistribution,
+    MultiCategoricalDistribution,
+    StateDependentNoiseDistribution,
+)
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
+from stable_baselines3.common.type_aliases import Schedule
+from torch import nn
+
+from mrsan.models.mlp import GlobalMLPExtractor
+from mrsan.models.obs_layout import LOCAL_KEYS
+from mrsan.models.st_transformer import STTransformer
+
+#: PPO keyword arguments of the paper (§V-A). One mini-batch per update means
+#: ``batch_size = n_steps * n_envs`` (the trainer sets it; it depends on the rollout size).
+PAPER_PPO_KWARGS: dict[str, Any] = dict(
+    learning_rate=5e-4,
+    n_epochs=5,
+    clip_range=0.2,
+    ent_coef=0.01,
+    gamma=0.99,
+    gae_lambda=0.95,
+)
+
+#: Output-layer gain of the action head (paper §V-A; SB3's default with ortho_init).
+ACTION_NET_GAIN = 0.01
+
+
+class MAPPOPolicy(ActorCriticPolicy):
+    """Actor on the local observation, critic on ``global`` (or local, see ``centralized_critic``).
+
+    All ``ActorCriticPolicy`` arguments apply, plus:
+
+    :param critic_extractor_class: the critic's features extractor. Default:
+        ``GlobalMLPExtractor`` when ``centralized_critic`` else ``features_extractor_class``.
+    :param critic_extractor_kwargs: its kwargs. Default: ``{}`` when centralized, else
+        ``features_extractor_kwargs``.
+    :param centralized_critic: True: MAPPO / CTDE (critic reads ``global``); False: the
+        SAMARL-PPO row (critic = a separate copy of the actor's extractor class).
+
+    ``share_features_extractor`` must stay False (actor and critic never share parameters).
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        log_std_init: float = 0.0,
+        full_std: bool = True,
+        use_expln: bool = False,
+        squash_output: bool = False,
+        features_extractor_class: type[BaseFeaturesExtractor] = STTransformer,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = False,
+        normalize_images: bool = True,
+        optimizer_class: type[torch.optim.Optimizer] = torch.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        critic_extractor_class: type[BaseFeaturesExtractor] | None = None,
+        critic_extractor_kwargs: dict[str, Any] | None = None,
+        centralized_critic: bool = True,
+    ):
+        if share_features_extractor:
+            raise ValueError("MAPPOPolicy never shares the features extractor between actor and critic")
+        # plain attributes, read by _build() (which ActorCriticPolicy.__init__ calls)
+        self.critic_extractor_class = critic_extractor_class
+        self.critic_extractor_kwargs = critic_extractor_kwargs
+        self.centralized_critic = bool(centralized_critic)
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch=net_arch,
+            activation_fn=activation_fn,
+            ortho_init=ortho_init,
+            use_sde=use_sde,
+            log_std_init=log_std_init,
+            full_std=full_std,
+            use_expln=use_expln,
+            squash_output=squash_output,
+            features_extractor_class=features_extractor_class,
+            features_extractor_kwargs=features_extractor_kwargs,
+            share_features_extractor=False,
+            normalize_images=normalize_images,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+        )
+
+    # --- construction -------------------------------------------------------------
+
+    def _critic_class_and_kwargs(self) -> tuple[type[BaseFeaturesExtractor], dict[str, Any]]:
+        cls = self.critic_extractor_class
+        kwargs = self.critic_extractor_kwargs
+        if cls is None:
+            cls = GlobalMLPExtractor if self.centralized_critic else self.features_extractor_class
+        if kwargs is None:
+            kwargs = {} if (self.centralized_critic or self.critic_extractor_class is not None) else dict(self.features_extractor_kwargs)
+        return cls, dict(kwargs)
+
+    def make_critic_extractor(self) -> BaseFeaturesExtractor:
+        cls, kwargs = self._critic_class_and_kwargs()
+        return cls(self.observation_space, **kwargs)
+
+    def _build_mlp_extractor(self) -> None:
+        # SB3's MlpExtractor assumes one feature width; build the value side on the critic's.
+        pi_dim = self.pi_features_extractor.features_dim
+        vf_dim = self.vf_features_extractor.features_dim
+        self.mlp_extractor = MlpExtractor(pi_dim, net_arch=self.net_arch, activation_fn=self.activation_fn, device=self.device)
+        if vf_dim != pi_dim:
+            vf_side = MlpExtractor(vf_dim, net_arch=self.net_arch, activation_fn=self.activation_fn, device=self.device)
+            self.mlp_extractor.value_net = vf_side.value_net
+            self.mlp_extractor.latent_dim_vf = vf_side.latent_dim_vf
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        # replace the second copy of the actor's extractor that ActorCriticPolicy made
+        # before the heads, the orthogonal init and the optimizer are built
+        self.vf_features_extractor = self.make_critic_extractor()
+        super()._build(lr_schedule)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            dict(
+                critic_extractor_class=self.critic_extractor_class,
+                critic_extractor_kwargs=self.critic_extractor_kwargs,
+                centralized_critic=self.centralized_critic,
+            )
+        )
+        return data
+
+    # --- parameter groups ---------------------------------------------------------
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        """Every parameter the action distribution depends on."""
+        mods: list[nn.Module] = [self.pi_features_extractor, self.mlp_extractor.policy_net, self.action_net]
+        params = [p for m in mods for p in m.parameters()]
+        if isinstance(self.log_std, nn.Parameter):
+            params.append(self.log_std)
+        return params
+
+    def critic_parameters(self) -> list[nn.Parameter]:
+        """Every parameter the value depends on."""
+        mods = [self.vf_features_extractor, self.mlp_extractor.value_net, self.value_net]
+        return [p for m in mods for p in m.parameters()]
+
+    # --- decentralized execution --------------------------------------------------
+
+    @staticmethod
+    def _local_tensors(obs: Mapping[str, Any], device: torch.device) -> dict[str, torch.Tensor]:
+        missing = [k for k in LOCAL_KEYS if k not in obs]
+        if missing:
+            raise KeyError(f"local observation lacks {missing}")
+        return {k: torch.as_tensor(obs[k], device=device).float() for k in LOCAL_KEYS}
+
+    def actor_forward(self, local_obs: Mapping[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
+        """Actions from the local keys only (batched tensors; ``global`` is never needed).
+
+        Returns the raw distribution output (not clipped to the action space), as
+        ``ActorCriticPolicy._predict`` does.
+        """
+        features = self.pi_features_extractor(self._local_tensors(local_obs, self.device))
+        latent = self.mlp_extractor.forward_actor(features)
+        return self._get_action_dist_from_latent(latent).get_actions(deterministic=deterministic)
+
+    def actor_mean(self, local_obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """The action head's output (the Gaussian mean for Box actions) from the local keys."""
+        features = self.pi_features_extractor(self._local_tensors(local_obs, self.device))
+        return self.action_net(self.mlp_extractor.forward_actor(features))
+
+    def predict_local(self, local_obs: Mapping[str, np.ndarray], deterministic: bool = True) -> np.ndarray:
+        """Numpy in, numpy out, clipped to the action space like ``PPO.predict``.
+
+        Accepts one observation (the space's shapes) or a batch.
+        """
+        x = {k: np.asarray(local_obs[k], dtype=np.float32) for k in LOCAL_KEYS}
+        single = x[LOCAL_KEYS[0]].ndim == len(self.observation_space[LOCAL_KEYS[0]].shape)
+        if single:
+            x = {k: v[None] for k, v in x.items()}
+        self.set_training_mode(False)
+        with torch.no_grad():
+            act = self.actor_forward(x, deterministic=deterministic).cpu().numpy()
+        act = act.reshape((-1, *self.action_space.shape))
+        if isinstance(self.action_space, spaces.Box):
+            act = self.unscale_action(act) if self.squash_output else np.clip(act, self.action_space.low, self.action_space.high)
+        return act[0] if single else act
+
+    def actor_module(self, clip: bool = True) -> "ActorModule":
+        """An ``nn.Module`` computing the deterministic action from the local tensors."""
+        return ActorModule(self, clip=clip)
+
+
+class ActorModule(nn.Module):
+    """The deterministic actor alone: ``forward(local_obs_dict) -> action [B, act_dim]``.
+
+    Shares the policy's actor modules (no copy). With ``clip=True`` a Box action is
+    clipped to the space's bounds (what ``PPO.predict`` returns). Exportable with
+    ``torch.export.export(module, (local_obs_dict,))``.
+    """
+
+    def __init__(self, policy: MAPPOPolicy, clip: bool = True):
+        super().__init__()
+        dist = policy.action_dist
+        if not isinstance(dist, (DiagGaussianDistribution, StateDependentNoiseDistribution, CategoricalDistribution,
+                                 MultiCategoricalDistribution, BernoulliDistribution)):
+            raise NotImplementedError(f"unsupported distribution {dist}")
+        self.features_extractor = policy.pi_features_extractor
+        self.policy_net = policy.mlp_extractor.policy_net
+        self.action_net = policy.action_net
+        self.squash = bool(policy.squash_output) and isinstance(dist, StateDependentNoiseDistribution)
+        self.kind = "box" if isinstance(dist, (DiagGaussianDistribution, StateDependentNoiseDistribution)) else type(dist).__name__
+        self.nvec = list(getattr(policy.action_space, "nvec", []))
+        space = policy.action_space
+        self.clip = bool(clip) and isinstance(space, spaces.Box)
+        if isinstance(space, spaces.Box):
+            self.register_buffer("low", torch.as_tensor(space.low, dtype=torch.float32).reshape(-1), persistent=False)
+            self.register_buffer("high", torch.as_tensor(space.high, dtype=torch.float32).reshape(-1), persistent=False)
+
+    def forward(self, local_obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        obs = {k: local_obs[k].float() for k in LOCAL_KEYS}
+        out = self.action_net(self.policy_net(self.features_extractor(obs)))
+        if self.kind == "box":
+            if self.squash:  # gSDE with squash_output: tanh, then rescale to the bounds (PPO.predict)
+                out = self.low + 0.5 * (torch.tanh(out) + 1.0) * (self.high - self.low)
+            elif self.clip:
+                out = torch.maximum(torch.minimum(out, self.high), self.low)
+            return out
+        if self.kind == "CategoricalDistribution":
+            return out.argmax(dim=-1)
+        if self.kind == "MultiCategoricalDistribution":
+            return torch.stack([s.argmax(dim=-1) for s in torch.split(out, self.nvec, dim=-1)], dim=-1)
+        return (out > 0).to(out.dtype)  # Bernoulli: mode of sigmoid(logits)
+
+
+__all__ = ["MAPPOPolicy", "ActorModule", "PAPER_PPO_KWARGS", "ACTION_NET_GAIN"]
