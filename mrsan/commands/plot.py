@@ -6,6 +6,9 @@
   the configuration's fixed suite. ``--gif`` also writes the animation next to the figure
   (``fig.gif``).
 
+* ``mrsan plot curves RUN_DIR... --out curves.png``: validation success rate and return
+  against env steps (paper Fig. 3), mean ± 95 % CI across seeds.
+
 Adding a kind: write ``_add_<kind>(sub)`` that creates its parser with
 ``set_defaults(_plot=<function taking args>)`` and call it in :func:`add_arguments`.
 """
@@ -78,9 +81,24 @@ def _add_trajectories(sub) -> None:
     p.set_defaults(_plot=_trajectories)
 
 
+def _curves(args: argparse.Namespace) -> int:
+    from mrsan.eval.curves import curves_figure
+
+    print(f"wrote {curves_figure(args.runs, args.out)}")
+    return 0
+
+
+def _add_curves(sub) -> None:
+    p = sub.add_parser("curves", help="learning curves of training runs (paper Fig. 3)")
+    p.add_argument("runs", nargs="+", help="training run folders (same experiment name = seeds)")
+    p.add_argument("--out", required=True, help="figure path (.png, .pdf, ...)")
+    p.set_defaults(_plot=_curves)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="plot_kind", required=True, metavar="KIND")
     _add_trajectories(sub)
+    _add_curves(sub)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -44,16 +44,20 @@ NORM_OBS = False  # extractors scale their own inputs; VecNormalize handles retu
 
 
 def policy_kwargs(method: LearnedMethod) -> dict:
-    from mrsan.models import GlobalMLPExtractor, get_extractor_class
+    """MAPPOPolicy kwargs: the actor's extractor, and the critic's only when configured
+    (the policy defaults to an MLP on ``global`` when centralized, else a copy of the actor's
+    extractor class on the local observation)."""
+    from mrsan.models import get_extractor_class
 
     m = method.model
-    return dict(features_extractor_class=get_extractor_class(m.extractor),
-                features_extractor_kwargs=dict(m.extractor_kwargs),
-                critic_extractor_class=GlobalMLPExtractor,
-                critic_extractor_kwargs=dict(m.critic_kwargs),
-                centralized_critic=m.centralized_critic,
-                net_arch=dict(pi=list(m.pi_layers), vf=list(m.vf_layers)),
-                log_std_init=m.log_std_init)
+    kwargs = dict(features_extractor_class=get_extractor_class(m.extractor),
+                  features_extractor_kwargs=dict(m.extractor_kwargs),
+                  centralized_critic=m.centralized_critic,
+                  net_arch=dict(pi=list(m.pi_layers), vf=list(m.vf_layers)),
+                  log_std_init=m.log_std_init)
+    if m.critic_kwargs:
+        kwargs["critic_extractor_kwargs"] = dict(m.critic_kwargs)
+    return kwargs
 
 
 def decision_gamma(exp: Experiment, method: LearnedMethod) -> float:

@@ -11,10 +11,11 @@ lives in the observation, so no recurrent state crosses env steps):
 * node RNN: a GRU over [robot node embedding, temporal edge, attended human edges,
   attended robot edges]; its last state (with the current self features) is the output.
 
-A GRU state is only updated on frames where its slot is valid (robot: ``self_mask``;
-edge: visible), and held otherwise. Inputs are zeroed where masked first, so masked
-content never reaches the output. All edges go through one batched GRUCell per frame
-(``[B*M, .]``); the only Python loop is over the L frames.
+As in DS-RNN, every edge RNN runs over every frame; an unseen agent's frame enters as
+zeros plus a 0 "visible" bit (DS-RNN feeds placeholders) and is masked out of the
+attention. Inputs are zeroed where masked first, so masked content never reaches the
+output. All edges of a kind go through one fused ``nn.GRU`` call on ``[B*M, L, .]``;
+there is no Python loop at all.
 """
 
 from __future__ import annotations
@@ -29,53 +30,56 @@ from torch import nn
 from mrsan.models.obs_layout import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features, obs_dims
 
 
-def _masked_gru(cell: nn.GRUCell, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Run ``cell`` over ``x [B', L, F]``; hold the state where ``mask [B', L]`` is False.
+def _run_gru(gru: nn.GRU, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """``x [B', L, F]`` (zero where masked), ``mask [B', L]`` float -> states after each frame ``[B', L, H]``.
 
-    Returns the states after every frame, ``[B', L, H]``.
+    The mask bit is an input too (DS-RNN feeds placeholders for unseen agents and masks
+    them in the attention); the GRU runs over every frame in one fused call.
     """
-    h = x.new_zeros(x.shape[0], cell.hidden_size)
-    out = []
-    for t in range(x.shape[1]):
-        h = torch.where(mask[:, t : t + 1], cell(x[:, t], h), h)
-        out.append(h)
-    return torch.stack(out, dim=1)
+    return gru(torch.cat([x, mask.unsqueeze(-1)], dim=-1))[0]
 
 
 class _EdgeAttention(nn.Module):
-    """Temporal-edge state queries the spatial-edge states of one frame (masked)."""
+    """Temporal-edge state queries the spatial-edge states of one frame (masked softmax).
 
-    def __init__(self, edge_size: int, attn_dim: int):
+    Score ``<W q_t, h_{j,t}> / sqrt(H)`` (query and key projections folded into one
+    bilinear form); rows with no visible entity give a zero vector.
+    """
+
+    def __init__(self, edge_size: int, query_size: int):
         super().__init__()
-        self.q = nn.Linear(edge_size, attn_dim)
-        self.k = nn.Linear(edge_size, attn_dim)
-        self.scale = 1.0 / math.sqrt(attn_dim)
+        self.q = nn.Linear(query_size, edge_size)
+        self.scale = 1.0 / math.sqrt(edge_size)
 
     def forward(self, query: torch.Tensor, edges: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """``query [B, L, H]``, ``edges [B, L, E, H]``, ``mask [B, L, E]`` bool -> ``[B, L, H]``."""
-        scores = (self.k(edges) * self.q(query).unsqueeze(2)).sum(-1) * self.scale  # [B, L, E]
+        """``query [B, L, Hq]``, ``edges [B, L, E, H]``, ``mask [B, L, E]`` bool -> ``[B, L, H]``."""
+        q = self.q(query).unsqueeze(-2) * self.scale  # [B, L, 1, H]
+        scores = (edges * q).sum(-1)  # [B, L, E] (broadcast, not a bmm: inner dim 1 is slow on CPU)
         scores = scores.masked_fill(~mask, float("-inf"))
         anyv = mask.any(dim=-1, keepdim=True)  # rows with no visible entity -> zero output
-        w = torch.softmax(torch.where(anyv, scores, torch.zeros_like(scores)), dim=-1) * anyv.to(edges.dtype)
-        return (w.unsqueeze(-1) * edges).sum(2)
+        scores = torch.where(anyv, scores, torch.zeros_like(scores))
+        w = torch.exp(scores - scores.detach().amax(dim=-1, keepdim=True))
+        w = w * (anyv.to(w.dtype) / w.sum(dim=-1, keepdim=True))
+        return (w.unsqueeze(-1) * edges).sum(-2)
 
 
 class _EdgeSet(nn.Module):
-    def __init__(self, embed_dim: int, edge_size: int, attn_dim: int):
+    def __init__(self, embed_dim: int, edge_size: int, query_size: int):
         super().__init__()
         self.embed = nn.Sequential(nn.Linear(ENTITY_FEAT_DIM, embed_dim), nn.ReLU())
-        self.rnn = nn.GRUCell(embed_dim, edge_size)
-        self.attn = _EdgeAttention(edge_size, attn_dim)
+        self.rnn = nn.GRU(embed_dim + 1, edge_size, batch_first=True)
+        self.attn = _EdgeAttention(edge_size, query_size)
 
     def forward(self, temporal: torch.Tensor, feat: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         b, hist, e, _ = feat.shape
-        x = self.embed(feat)  # [B, L, E, D]
+        if e == 0:  # no slots of this kind (static shape)
+            return temporal.new_zeros(b, hist, self.rnn.hidden_size)
+        x = self.embed(feat) * mask.unsqueeze(-1)  # [B, L, E, D], zero where masked
         d = x.shape[-1]
-        seq = x.permute(0, 2, 1, 3).reshape(b * e, hist, d)
-        mb = mask > 0
-        hs = _masked_gru(self.rnn, seq, mb.permute(0, 2, 1).reshape(b * e, hist))
-        hs = hs.reshape(b, e, hist, self.rnn.hidden_size).permute(0, 2, 1, 3)  # [B, L, E, H]
-        return self.attn(temporal, hs, mb)
+        seq = x.transpose(1, 2).reshape(b * e, hist, d)
+        hs = _run_gru(self.rnn, seq, mask.transpose(1, 2).reshape(b * e, hist))
+        hs = hs.reshape(b, e, hist, -1).transpose(1, 2)  # [B, L, E, H]
+        return self.attn(temporal, hs, mask > 0)
 
 
 class SRNN(BaseFeaturesExtractor):
@@ -85,7 +89,6 @@ class SRNN(BaseFeaturesExtractor):
     :param embed_dim: width of the input embeddings
     :param edge_rnn_size: hidden size of the temporal and spatial edge GRUs
     :param node_rnn_size: hidden size of the node GRU
-    :param attn_dim: width of the edge attention's query/key
     :param features_dim: output width
     """
 
@@ -95,27 +98,26 @@ class SRNN(BaseFeaturesExtractor):
         embed_dim: int = 32,
         edge_rnn_size: int = 32,
         node_rnn_size: int = 64,
-        attn_dim: int = 32,
         features_dim: int = 128,
     ):
         super().__init__(observation_space, features_dim)
         obs_dims(observation_space)  # validates the layout
         self.temporal_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
-        self.temporal_rnn = nn.GRUCell(embed_dim, edge_rnn_size)
-        self.humans = _EdgeSet(embed_dim, edge_rnn_size, attn_dim)
-        self.robots = _EdgeSet(embed_dim, edge_rnn_size, attn_dim)
+        self.temporal_rnn = nn.GRU(embed_dim + 1, edge_rnn_size, batch_first=True)
+        self.humans = _EdgeSet(embed_dim, edge_rnn_size, edge_rnn_size)
+        self.robots = _EdgeSet(embed_dim, edge_rnn_size, edge_rnn_size)
         self.node_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
         self.edge_to_node = nn.Sequential(nn.Linear(3 * edge_rnn_size, embed_dim), nn.ReLU())
-        self.node_rnn = nn.GRUCell(2 * embed_dim, node_rnn_size)
+        self.node_rnn = nn.GRU(2 * embed_dim + 1, node_rnn_size, batch_first=True)
         self.head = nn.Sequential(nn.Linear(node_rnn_size + SELF_FEAT_DIM, features_dim), nn.ReLU())
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         sf, sm, hf, hm, rf, rm = ego_features(observations)
-        smb = sm > 0
-        temporal = _masked_gru(self.temporal_rnn, self.temporal_embed(sf), smb)  # [B, L, H]
+        smu = sm.unsqueeze(-1)
+        temporal = _run_gru(self.temporal_rnn, self.temporal_embed(sf) * smu, sm)  # [B, L, H]
         att_h = self.humans(temporal, hf, hm)
         att_r = self.robots(temporal, rf, rm)
         edges = self.edge_to_node(torch.cat([temporal, att_h, att_r], dim=-1))
-        node_in = torch.cat([self.node_embed(sf), edges], dim=-1)
-        node = _masked_gru(self.node_rnn, node_in, smb)[:, -1]
+        node_in = torch.cat([self.node_embed(sf), edges], dim=-1) * smu
+        node = _run_gru(self.node_rnn, node_in, sm)[:, -1]
         return self.head(torch.cat([node, sf[:, -1]], dim=-1))

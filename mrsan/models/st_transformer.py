@@ -55,6 +55,14 @@ def softmax_lastdim(x: torch.Tensor) -> torch.Tensor:
     return e / e.sum(dim=-1, keepdim=True)
 
 
+def small_bmm(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``a [B, N, K] @ b [B, K, d]``; for K <= 4 as a broadcast sum (MKL's batched GEMM is
+    slow for a tiny inner dimension on CPU)."""
+    if a.shape[-1] <= 4:
+        return (a.unsqueeze(-1) * b.unsqueeze(1)).sum(2)
+    return torch.matmul(a, b)
+
+
 def _masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """``x [B, T, d]`` (zero where masked), ``mask [B, T]`` float -> ``[B, d]`` (zeros if none valid)."""
     return x.sum(1) / mask.sum(1, keepdim=True).clamp(min=1.0)
@@ -75,19 +83,14 @@ class MaskedMultiheadAttention(nn.Module):
         self.scale = 1.0 / math.sqrt(self.d_head)
 
     def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
-        b, nq, d = q.shape
-        nk = k.shape[1]
-        h, dh = self.n_heads, self.d_head
+        dh = self.d_head
         neg = ~key_mask.unsqueeze(1)  # [B, 1, Nk]
-        if h == 1:
-            w = softmax_lastdim(torch.matmul(q, k.transpose(1, 2)).mul(self.scale).masked_fill(neg, float("-inf")))
-            return torch.matmul(w, v)
         outs = []
-        for i in range(h):  # heads as column slices: cheaper than view/transpose copies for tiny d
+        for i in range(self.n_heads):  # heads as column slices: cheaper than view/transpose copies at tiny d
             sl = slice(i * dh, (i + 1) * dh)
             scores = torch.matmul(q[..., sl], k[..., sl].transpose(1, 2)).mul(self.scale).masked_fill(neg, float("-inf"))
-            outs.append(torch.matmul(softmax_lastdim(scores), v[..., sl]))
-        return torch.cat(outs, dim=-1)
+            outs.append(small_bmm(softmax_lastdim(scores), v[..., sl]))
+        return outs[0] if len(outs) == 1 else torch.cat(outs, dim=-1)
 
 
 class SpatialBlock(nn.Module):
@@ -124,7 +127,7 @@ class SpatialBlock(nn.Module):
         adj = torch.exp(dist * (-1.0 / self.gcn_sigma)) * (mf.unsqueeze(2) * mf.unsqueeze(1) * (1 - eye)) + eye
         dinv = adj.sum(-1).rsqrt()
         adj = dinv.unsqueeze(2) * adj * dinv.unsqueeze(1)
-        gcn = torch.relu(torch.matmul(adj, self.gcn(x)))
+        gcn = torch.relu(small_bmm(adj, self.gcn(x)))
         gate = torch.sigmoid(gate_a + self.gate_g(gcn))  # fusion gate
         return self.norm(x + gcn + gate * (att - gcn))
 
@@ -274,7 +277,7 @@ class STTransformer(BaseFeaturesExtractor):
         self,
         observation_space: spaces.Dict,
         d_model: int = 32,
-        n_heads: int = 2,
+        n_heads: int = 1,
         features_dim: int = 128,
         ffn_mult: int = 2,
         gcn_sigma: float = 2.0,

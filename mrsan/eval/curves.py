@@ -1,0 +1,94 @@
+"""Learning curves (paper Fig. 3): validation success rate and return against env steps.
+
+Each run folder holds ``curve.csv`` (written by training) and ``run.json``. Runs with the
+same experiment name are seeds of one method; they are interpolated onto a common
+env-step grid and drawn as mean ± 95 % CI (Student t over seeds; a single seed is drawn
+as a plain line and labelled so).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+# two-sided 97.5 % Student t quantiles for 1..30 degrees of freedom (no SciPy needed)
+_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+         2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+
+
+def t975(dof: int) -> float:
+    return _T975[dof - 1] if dof <= len(_T975) else 1.96
+
+
+@dataclass
+class Run:
+    path: Path
+    name: str
+    curve: pd.DataFrame
+
+
+def load_run(path: str | Path) -> Run:
+    path = Path(path)
+    curve_file = path / "curve.csv"
+    if not curve_file.is_file():
+        raise FileNotFoundError(f"{path} has no curve.csv; is it a training run folder?")
+    curve = pd.read_csv(curve_file)
+    if curve.empty:
+        raise ValueError(f"{curve_file} has no rows yet (no validation has run)")
+    info = path / "run.json"
+    name = json.loads(info.read_text()).get("name", path.name) if info.exists() else path.name
+    return Run(path, str(name), curve.sort_values("env_steps"))
+
+
+def group_curves(runs: list[Run], metric: str, points: int = 100) -> dict[str, dict[str, np.ndarray]]:
+    """name -> {x, mean, lo, hi, n}: runs interpolated onto a grid up to the shortest run."""
+    groups: dict[str, list[Run]] = {}
+    for r in runs:
+        groups.setdefault(r.name, []).append(r)
+    out = {}
+    for name, members in groups.items():
+        end = min(float(m.curve["env_steps"].max()) for m in members)
+        start = max(float(m.curve["env_steps"].min()) for m in members)
+        x = np.linspace(start, end, points) if end > start else np.array([end])
+        ys = np.stack([np.interp(x, m.curve["env_steps"].to_numpy(float), m.curve[metric].to_numpy(float))
+                       for m in members])
+        mean = ys.mean(axis=0)
+        if len(members) > 1:
+            half = t975(len(members) - 1) * ys.std(axis=0, ddof=1) / math.sqrt(len(members))
+        else:
+            half = np.zeros_like(mean)
+        out[name] = {"x": x, "mean": mean, "lo": mean - half, "hi": mean + half, "n": len(members)}
+    return out
+
+
+def curves_figure(run_dirs: list[str | Path], out: str | Path) -> Path:
+    runs = [load_run(p) for p in run_dirs]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, metric, label in ((axes[0], "success_rate", "validation success rate"),
+                              (axes[1], "mean_return", "validation return per robot")):
+        for name, g in group_curves(runs, metric).items():
+            seeds = f"{g['n']} seeds, 95% CI" if g["n"] > 1 else "1 seed"
+            line, = ax.plot(g["x"], g["mean"], label=f"{name} ({seeds})")
+            if g["n"] > 1:
+                ax.fill_between(g["x"], g["lo"], g["hi"], color=line.get_color(), alpha=0.2)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylim(-0.02, 1.02)
+    axes[0].legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,91 @@
+"""Training runs for real: budget in env steps, checkpoints, resume after a hard kill."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from mrsan.experiment import load_experiment
+from mrsan.marl.train import train
+from mrsan.typed_config import ConfigError
+
+SMOKE = {
+    "name": "smoke", "method": "samarl",
+    "env": {"num_humans": 4, "num_robots": 2, "fov_deg": 90},
+    "model": {"extractor": "mlp"},
+    "ppo": {"n_steps": 32},
+    "train": {"env_steps": 1500, "num_copies": 2, "eval_every_env_steps": 500, "eval_episodes": 8,
+              "checkpoint_minutes": 0.002, "progress_bar": False},
+}
+
+
+def write_config(tmp_path, **changes):
+    data = json.loads(json.dumps(SMOKE))
+    for section, values in changes.items():
+        data.setdefault(section, {}).update(values)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_budget_logs_and_run_folder(tmp_path):
+    cfg = write_config(tmp_path)
+    out = train(load_experiment(cfg), tmp_path / "run")
+    curve = pd.read_csv(out / "curve.csv")
+    assert curve["env_steps"].is_monotonic_increasing and curve["env_steps"].is_unique
+    assert curve["env_steps"].iloc[0] == 0 and curve["env_steps"].iloc[-1] >= 1500
+    assert (curve["agent_steps"] == curve["env_steps"] * 2).all()
+    info = json.loads((out / "run.json").read_text())
+    assert info["finished"] and info["segments"][0]["git"] and "command" in info["segments"][0]
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["ppo"]["learning_rate"] == 5e-4 and resolved["env"]["num_humans"] == 4
+    progress = pd.read_csv(out / "sb3" / "segment_1" / "progress.csv")
+    assert {"time/env_steps", "time/agent_steps", "val/success_rate"} <= set(progress.columns)
+    assert (out / "final" / "model.zip").exists() and (out / "final" / "vecnormalize.pkl").exists()
+
+
+def test_resume_after_hard_kill_continues_the_curve(tmp_path):
+    cfg = write_config(tmp_path, train={"env_steps": 6000})
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "mrsan.cli", "train", str(cfg), "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    state = out / "checkpoints" / "last_state.json"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if state.exists() and json.loads(state.read_text())["env_steps"] >= 1000:
+            break
+        if proc.poll() is not None:
+            pytest.fail(f"training exited early: {proc.stderr.read().decode()[-2000:]}")
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    killed_at = json.loads(state.read_text())["env_steps"]
+    assert killed_at < 6000
+    subprocess.run(cmd, check=True, capture_output=True)
+    curve = pd.read_csv(out / "curve.csv")
+    assert curve["env_steps"].is_unique and curve["env_steps"].is_monotonic_increasing
+    assert curve["env_steps"].iloc[-1] >= 6000
+    final = json.loads(state.read_text())
+    assert final["segments"] == 2 and final["env_steps"] >= 6000
+    assert len(list((out / "sb3").iterdir())) == 2  # each segment keeps its own SB3 logs
+
+
+def test_resume_refuses_a_different_env(tmp_path):
+    cfg = write_config(tmp_path, train={"env_steps": 300})
+    train(load_experiment(cfg), tmp_path / "run")
+    other = write_config(tmp_path, env={"num_humans": 6})
+    with pytest.raises(ConfigError, match="different env"):
+        train(load_experiment(other), tmp_path / "run")
+
+
+def test_bad_train_key_is_a_clear_error(tmp_path):
+    cfg = write_config(tmp_path, train={"env_stepz": 10})
+    with pytest.raises(ConfigError, match="train.env_stepz"):
+        train(load_experiment(cfg), tmp_path / "run")
