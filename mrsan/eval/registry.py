@@ -11,9 +11,9 @@ name            loader                                      env overrides
 ``orca-full``   ``baselines.orca:load_policy``              ``perception: full`` (privileged)
 ``cadrl``       ``baselines.cadrl:load_policy``             —
 ``cadrl-full``  ``baselines.cadrl:load_policy``             ``perception: full`` (privileged)
-``samarl-ppo``  ``mrsan.marl.policy_adapter:load_policy``   —
-``samarl-srnn`` ``mrsan.marl.policy_adapter:load_policy``   —
-``samarl``      ``mrsan.marl.policy_adapter:load_policy``   —
+``samarl-ppo``  ``mrsan.eval.learned:load_policy``         —
+``samarl-srnn`` ``mrsan.eval.learned:load_policy``         —
+``samarl``      ``mrsan.eval.learned:load_policy``         —
 ==============  ==========================================  =====================================
 
 Variants (SPEC §6 reference rows). A registry entry carries ``env_overrides``: EnvConfig
@@ -126,7 +126,7 @@ def load_policy(name: str, checkpoint: str | None, env_cfg: EnvConfig):
 
 
 # --- built-in methods ----------------------------------------------------------------
-_MARL = "mrsan.marl.policy_adapter:load_policy"
+_MARL = "mrsan.eval.learned:load_policy"
 register("orca", "baselines.orca:load_policy", label="ORCA")
 register("orca-full", "baselines.orca:load_policy", env_overrides=FULL_VIEW, label="ORCA (full view)")
 register("cadrl", "baselines.cadrl:load_policy", label="CADRL", learned=True)

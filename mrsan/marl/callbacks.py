@@ -117,8 +117,7 @@ class ValidationCallback(BaseCallback):
         self.num_robots = num_robots
 
     def _predict(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        actions, _ = self.model.predict(obs, deterministic=True)
-        return actions
+        return self.model.policy.predict_local(obs, deterministic=True)  # actor only, no `global`
 
     def evaluate_now(self) -> dict:
         stats = run_validation(self._predict, self.cfg, self.seeds)

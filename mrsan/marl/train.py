@@ -13,7 +13,8 @@ Layout of a run folder::
     curve.csv            validation curve (env steps, agent steps, success, return …)
     checkpoints/last.zip, last_vecnormalize.pkl, last_state.json
     sb3/segment_K/       SB3 CSV + TensorBoard logs of segment K
-    final/model.zip, vecnormalize.pkl   when the budget is reached
+    final/model.zip, vecnormalize.pkl   when the budget is reached (full SB3 state)
+    final/policy.zip, policy.json       the deployable policy + metadata (what eval loads)
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from mrsan.experiment import Experiment
 from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, TrainingState,
                                   ValidationCallback)
+from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.train_config import LearnedMethod, learned_method
 from mrsan.marl.validation import validation_seeds
 from mrsan.marl.vec import make_vec_env
@@ -181,6 +183,10 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     run.final.mkdir(exist_ok=True)
     shutil.copy2(run.model, run.final / "model.zip")
     shutil.copy2(run.vecnorm, run.final / "vecnormalize.pkl")
+    export_policy(model.policy, run.final / POLICY_FILE,
+                  dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],
+                       env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
+                       wall_s=round(state.wall_s, 1), git=provenance()["git"]))
     info = json.loads(run.run_json.read_text())
     info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
                 wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))

@@ -28,6 +28,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from mrsan.models.obs_layout import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features, obs_dims
+from mrsan.models.st_transformer import mask_bias
 
 
 def _run_gru(gru: nn.GRU, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -55,28 +56,30 @@ class _EdgeAttention(nn.Module):
         """``query [B, L, Hq]``, ``edges [B, L, E, H]``, ``mask [B, L, E]`` bool -> ``[B, L, H]``."""
         q = self.q(query).unsqueeze(-2) * self.scale  # [B, L, 1, H]
         scores = (edges * q).sum(-1)  # [B, L, E] (broadcast, not a bmm: inner dim 1 is slow on CPU)
-        scores = scores.masked_fill(~mask, float("-inf"))
         anyv = mask.any(dim=-1, keepdim=True)  # rows with no visible entity -> zero output
-        scores = torch.where(anyv, scores, torch.zeros_like(scores))
+        scores = scores + mask_bias(mask | ~anyv, scores.dtype)
         w = torch.exp(scores - scores.detach().amax(dim=-1, keepdim=True))
         w = w * (anyv.to(w.dtype) / w.sum(dim=-1, keepdim=True))
         return (w.unsqueeze(-1) * edges).sum(-2)
 
 
 class _EdgeSet(nn.Module):
-    def __init__(self, embed_dim: int, edge_size: int, query_size: int):
+    """Spatial edges of one kind: a GRU per edge over the frames, then edge attention.
+
+    The edge GRU reads the egocentric edge features and the visible bit directly (its
+    input projection is the edge embedding), which saves a full ``[B*M*L, .]`` layer.
+    """
+
+    def __init__(self, edge_size: int, query_size: int):
         super().__init__()
-        self.embed = nn.Sequential(nn.Linear(ENTITY_FEAT_DIM, embed_dim), nn.ReLU())
-        self.rnn = nn.GRU(embed_dim + 1, edge_size, batch_first=True)
+        self.rnn = nn.GRU(ENTITY_FEAT_DIM + 1, edge_size, batch_first=True)
         self.attn = _EdgeAttention(edge_size, query_size)
 
     def forward(self, temporal: torch.Tensor, feat: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        b, hist, e, _ = feat.shape
+        b, hist, e, f = feat.shape
         if e == 0:  # no slots of this kind (static shape)
             return temporal.new_zeros(b, hist, self.rnn.hidden_size)
-        x = self.embed(feat) * mask.unsqueeze(-1)  # [B, L, E, D], zero where masked
-        d = x.shape[-1]
-        seq = x.transpose(1, 2).reshape(b * e, hist, d)
+        seq = feat.transpose(1, 2).reshape(b * e, hist, f)  # zero where masked (ego_features)
         hs = _run_gru(self.rnn, seq, mask.transpose(1, 2).reshape(b * e, hist))
         hs = hs.reshape(b, e, hist, -1).transpose(1, 2)  # [B, L, E, H]
         return self.attn(temporal, hs, mask > 0)
@@ -86,7 +89,7 @@ class SRNN(BaseFeaturesExtractor):
     """DS-RNN structural RNN over the local observation (ignores ``global``).
 
     :param observation_space: per-robot Dict space (with or without ``global``)
-    :param embed_dim: width of the input embeddings
+    :param embed_dim: width of the robot's temporal-edge and node input embeddings
     :param edge_rnn_size: hidden size of the temporal and spatial edge GRUs
     :param node_rnn_size: hidden size of the node GRU
     :param features_dim: output width
@@ -104,8 +107,8 @@ class SRNN(BaseFeaturesExtractor):
         obs_dims(observation_space)  # validates the layout
         self.temporal_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
         self.temporal_rnn = nn.GRU(embed_dim + 1, edge_rnn_size, batch_first=True)
-        self.humans = _EdgeSet(embed_dim, edge_rnn_size, edge_rnn_size)
-        self.robots = _EdgeSet(embed_dim, edge_rnn_size, edge_rnn_size)
+        self.humans = _EdgeSet(edge_rnn_size, edge_rnn_size)
+        self.robots = _EdgeSet(edge_rnn_size, edge_rnn_size)
         self.node_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
         self.edge_to_node = nn.Sequential(nn.Linear(3 * edge_rnn_size, embed_dim), nn.ReLU())
         self.node_rnn = nn.GRU(2 * embed_dim + 1, node_rnn_size, batch_first=True)

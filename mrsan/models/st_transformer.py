@@ -26,9 +26,9 @@ agents or entities.
 Masks: inputs are zeroed where masked before anything else (ego_features), every
 attention masks its keys (``-inf`` before the softmax) and always has one valid key
 (the self token, or a learned null key in the temporal blocks), so all-masked rows give
-finite outputs; the GCN adjacency is multiplied by both nodes' masks; masked tokens are
-zeroed after each block and left out of every pooling. A masked slot's content
-therefore never changes the output.
+finite outputs; the GCN adjacency keeps only edges between valid nodes; masked tokens
+are masked out as keys downstream and left out of every pooling. A masked slot's
+content therefore never changes the output (tests randomise it and compare).
 """
 
 from __future__ import annotations
@@ -53,6 +53,12 @@ def softmax_lastdim(x: torch.Tensor) -> torch.Tensor:
     """
     e = torch.exp(x - x.detach().amax(dim=-1, keepdim=True))
     return e / e.sum(dim=-1, keepdim=True)
+
+
+def mask_bias(mask: torch.Tensor, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """0 where ``mask`` (bool) is True, ``-inf`` where False: added to attention scores
+    (an add is cheaper than ``masked_fill`` forward and backward on CPU)."""
+    return torch.zeros(mask.shape, dtype=dtype, device=mask.device).masked_fill(~mask, float("-inf"))
 
 
 def small_bmm(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -84,13 +90,27 @@ class MaskedMultiheadAttention(nn.Module):
 
     def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
         dh = self.d_head
-        neg = ~key_mask.unsqueeze(1)  # [B, 1, Nk]
+        bias = mask_bias(key_mask.unsqueeze(1), q.dtype)  # [B, 1, Nk]
         outs = []
         for i in range(self.n_heads):  # heads as column slices: cheaper than view/transpose copies at tiny d
             sl = slice(i * dh, (i + 1) * dh)
-            scores = torch.matmul(q[..., sl], k[..., sl].transpose(1, 2)).mul(self.scale).masked_fill(neg, float("-inf"))
+            scores = torch.matmul(q[..., sl], k[..., sl].transpose(1, 2)).mul(self.scale) + bias
             outs.append(small_bmm(softmax_lastdim(scores), v[..., sl]))
         return outs[0] if len(outs) == 1 else torch.cat(outs, dim=-1)
+
+
+def distance_graph(pos: torch.Tensor, mask: torch.Tensor, sigma: float) -> torch.Tensor:
+    """GCN adjacency of one frame: ``exp(-d_ij / sigma)`` between valid nodes, self-loops,
+    symmetric normalisation ``D^-1/2 A D^-1/2``. ``pos [B, N, 2]``, ``mask [B, N]`` bool
+    -> ``[B, N, N]``. An invalid node only keeps its self-loop (no edge to or from it)."""
+    n = pos.shape[1]
+    px, py = pos[..., 0], pos[..., 1]
+    dist = torch.hypot(px.unsqueeze(2) - px.unsqueeze(1), py.unsqueeze(2) - py.unsqueeze(1))
+    eye = torch.eye(n, dtype=torch.bool, device=pos.device)
+    keep = (mask.unsqueeze(2) & mask.unsqueeze(1)) | eye
+    adj = torch.where(keep, torch.exp(dist * (-1.0 / sigma)), torch.zeros((), dtype=pos.dtype, device=pos.device))
+    dinv = adj.sum(-1).rsqrt()  # >= 1 on the diagonal, so finite
+    return adj * dinv.unsqueeze(2) * dinv.unsqueeze(1)
 
 
 class SpatialBlock(nn.Module):
@@ -119,14 +139,7 @@ class SpatialBlock(nn.Module):
         n, d = x.shape[1], x.shape[2]
         q, k, v = self.qkv(x).split(d, dim=-1)
         att, gate_a = self.attn_out(self.attn(q, k, v, mask)).split(d, dim=-1)
-        # distance graph: exp(-d/sigma) between valid nodes, self-loops, D^-1/2 A D^-1/2
-        mf = mask.to(x.dtype)
-        diff = pos.unsqueeze(2) - pos.unsqueeze(1)
-        dist = torch.sqrt((diff * diff).sum(-1) + 1e-8)
-        eye = torch.eye(n, dtype=x.dtype, device=x.device)
-        adj = torch.exp(dist * (-1.0 / self.gcn_sigma)) * (mf.unsqueeze(2) * mf.unsqueeze(1) * (1 - eye)) + eye
-        dinv = adj.sum(-1).rsqrt()
-        adj = dinv.unsqueeze(2) * adj * dinv.unsqueeze(1)
+        adj = distance_graph(pos, mask, self.gcn_sigma)
         gcn = torch.relu(small_bmm(adj, self.gcn(x)))
         gate = torch.sigmoid(gate_a + self.gate_g(gcn))  # fusion gate
         return self.norm(x + gcn + gate * (att - gcn))
@@ -166,7 +179,7 @@ class TemporalAttention(nn.Module):
         h, f, hist = self.n_heads, self.in_dim, self.history
         u = self.to_key_space(query).view(bp, h, f + hist + 1) * (1.0 / math.sqrt(self.d_head))
         scores = torch.matmul(u[..., :f], x.transpose(1, 2)) + u[..., f : f + hist]  # [B', h, L]
-        scores = scores.masked_fill(~mask.unsqueeze(1), float("-inf"))
+        scores = scores + mask_bias(mask.unsqueeze(1), scores.dtype)
         w = softmax_lastdim(torch.cat([scores, u[..., f + hist :]], dim=-1))  # last = null key
         wf = w[..., :hist]
         agg = torch.cat([torch.matmul(wf, x), wf, 1.0 - w[..., hist:]], dim=-1)  # [B', h, F+L+1]
@@ -187,7 +200,7 @@ class CrossModalLayer(nn.Module):
     """Multi-modal cross-attention: each modality's query token attends over the fused tokens.
 
     ``queries [B, n_mod, d]`` (one per modality, each with its own query projection),
-    ``fused [B, T, d]`` with ``mod_ids [T]`` (modality embedding added to keys/values)
+    ``fused [B, T, d]`` with ``mod_ids [T]`` (a learned modality embedding is added to the keys)
     and ``mask [B, T]`` bool -> ``[B, n_mod, d]``; residual, LayerNorm, feed-forward.
     """
 
@@ -198,6 +211,7 @@ class CrossModalLayer(nn.Module):
         for i in range(n_modalities):
             nn.init.xavier_uniform_(self.q_weight.data[i])
         self.kv = nn.Linear(d_model, 2 * d_model)
+        self.key_mod = nn.Parameter(torch.randn(n_modalities, d_model) * 0.02)  # modality embedding of the keys
         self.attn = MaskedMultiheadAttention(d_model, n_heads)
         self.out = nn.Linear(d_model, d_model)
         self.norm = nn.LayerNorm(d_model)
@@ -207,6 +221,7 @@ class CrossModalLayer(nn.Module):
         d = queries.shape[-1]
         q = torch.einsum("bmd,mde->bme", queries, self.q_weight) + self.q_bias
         k, v = self.kv(fused).split(d, dim=-1)
+        k = k + self.key_mod[mod_ids]
         y = self.norm(queries + self.out(self.attn(q, k, v, mask)))
         return self.ffn(y)
 
@@ -240,8 +255,9 @@ class _EntityBranch(nn.Module):
     def forward(self, self_tok: torch.Tensor, feat: torch.Tensor, mask: torch.Tensor):
         """``self_tok [B, d]``, ``feat [B, L, E, F]`` (zero where masked), ``mask [B, L, E]`` float.
 
-        Returns (self token after the spatial block [B, d], Y_S [B, E, d], Y_T [B, E, d],
-        mask_S [B, E] (visible now), mask_T [B, E] (visible in some frame)); masked tokens zero.
+        Returns (self token after the spatial block [B, d], Y_S [B, E, d], Y_T [B, E, d]
+        (zero where never visible), mask_S [B, E] (visible now), mask_T [B, E] (visible in
+        some frame)).
         """
         b, hist, e, f = feat.shape
         now = feat[:, -1]  # [B, E, F]

@@ -1,0 +1,57 @@
+"""Learned methods (SAMARL, SAMARL-PPO, SAMARL-SRNN) behind the policy interface.
+
+Each robot's action comes from the trained actor on its own local observation only
+(``predict_local``; the ``global`` key is never read). A checkpoint whose observation
+layout does not match the env is refused with a one-line error naming the mismatch.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+import torch
+
+from mrsan.env.config import EnvConfig
+from mrsan.eval.policy import LocalObs, Policy
+from mrsan.marl.checkpoint import load_policy_checkpoint
+
+# env keys that change the observation or action layout: a checkpoint must match them
+LAYOUT_KEYS = ("num_robots", "num_humans", "history", "action_mode", "decision_interval")
+
+
+class LearnedPolicy(Policy):
+    def __init__(self, policy, meta: dict, source: str):
+        self.policy = policy
+        self.meta = meta
+        self.source = source
+        self.name = str(meta.get("method") or "learned")
+        self.action_mode = meta["env"]["action_mode"]
+        self.training_env_steps = meta.get("env_steps")
+
+    def check_env(self, env_cfg: EnvConfig) -> None:
+        trained = self.meta["env"]
+        for key in LAYOUT_KEYS:
+            if trained.get(key) != getattr(env_cfg, key):
+                raise ValueError(f"checkpoint {self.source} was trained with {key}={trained.get(key)!r} "
+                                 f"but the env has {key}={getattr(env_cfg, key)!r}")
+
+    def reset(self, env_cfg: EnvConfig) -> None:
+        self.check_env(env_cfg)
+        super().reset(env_cfg)
+
+    def act(self, observations: Mapping[str, LocalObs]) -> dict[str, np.ndarray]:
+        agents = list(observations)
+        batch = {k: np.stack([observations[a][k] for a in agents]) for k in observations[agents[0]]}
+        actions = self.policy.predict_local(batch, deterministic=True)
+        return {a: actions[i] for i, a in enumerate(agents)}
+
+
+def load_policy(checkpoint: str | None, env_cfg: EnvConfig) -> LearnedPolicy:
+    if not checkpoint:
+        raise ValueError("learned methods need --checkpoint (a run folder or a shipped results/checkpoints/*.zip)")
+    torch.set_num_threads(1)
+    policy, meta = load_policy_checkpoint(checkpoint)
+    learned = LearnedPolicy(policy, meta, str(checkpoint))
+    learned.check_env(env_cfg)
+    return learned
