@@ -18,6 +18,7 @@ COMMANDS = {
     "bench": ("mrsan.commands.bench", "throughput benchmarks (results/bench/)"),
     "train": ("mrsan.commands.train", "train or resume a method from an experiment YAML"),
     "eval": ("mrsan.commands.eval", "evaluate a method on a configuration's fixed test suite"),
+    "table1": ("mrsan.commands.table1", "the main job: evaluate every method on Table I and build it"),
     "table": ("mrsan.commands.table", "build Table I from evaluation folders"),
     "plot": ("mrsan.commands.plot", "figures: trajectories of one test case under several methods"),
 }

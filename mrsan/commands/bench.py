@@ -11,6 +11,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--seconds", type=float, default=3.0, help="measuring time per case (env)")
     p.add_argument("--out", help="output file (default results/bench/<what>.json)")
+    p.add_argument("--env-steps", type=int, default=20_000, help="budget per extractor (train)")
+    p.add_argument("--backends", default="supersuit,native", help="vec backends to measure (train)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (train)")
 
 
 def _table(results: dict) -> str:

@@ -1,0 +1,68 @@
+"""Training throughput: each extractor trained with MAPPO for a fixed env-step budget.
+
+Runs ``mrsan.marl.train.train`` for MLP, SRNN and the ST-transformer on 90° 10&3 (no
+validation, no mid-run checkpoints) in one process, and reports env-steps/s (one Δt of
+the team), agent-steps/s and the ratio to the MLP of the same run. Both vec backends
+can be measured (``--backends``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from mrsan.bench.env_bench import write
+
+EXTRACTORS = ("mlp", "srnn", "st_transformer")
+
+
+def _experiment(extractor: str, env_steps: int, backend: str, threads: int, tmp: Path):
+    from mrsan.experiment import load_experiment
+
+    data = {"name": f"bench_{extractor}", "method": "samarl",
+            "env": {"fov_deg": 90, "num_humans": 10, "num_robots": 3},
+            "model": {"extractor": extractor, "centralized_critic": True},
+            "train": {"env_steps": env_steps, "eval_episodes": 0, "checkpoint_minutes": 1e6,
+                      "progress_bar": False, "vec_backend": backend, "torch_threads": threads}}
+    path = tmp / f"{extractor}_{backend}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_experiment(path)
+
+
+def run_train_bench(args: argparse.Namespace) -> int:
+    from mrsan.marl.train import train
+
+    env_steps = int(getattr(args, "env_steps", None) or 20_000)
+    backends = [b for b in (getattr(args, "backends", None) or "supersuit,native").split(",") if b]
+    threads = int(getattr(args, "threads", None) or 1)
+    results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
+               "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads, "runs": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for backend in backends:
+            rates = {}
+            for extractor in EXTRACTORS:
+                exp = _experiment(extractor, env_steps, backend, threads, tmp)
+                out = train(exp, tmp / f"run_{extractor}_{backend}", progress_bar=False)
+                info = json.loads((out / "run.json").read_text())
+                rates[extractor] = info["env_steps_per_s"]
+                results["runs"].append({"extractor": extractor, "backend": backend,
+                                        "env_steps": info["env_steps"], "wall_s": info["wall_s"],
+                                        "env_steps_per_s": info["env_steps_per_s"],
+                                        "agent_steps_per_s": info["env_steps_per_s"] * 3})
+                print(f"{backend:9s} {extractor:15s} {info['env_steps_per_s']:8.0f} env-steps/s "
+                      f"({info['wall_s']:.1f} s)", flush=True)
+            for r in results["runs"]:
+                if r["backend"] == backend:
+                    r["ratio_to_mlp"] = r["env_steps_per_s"] / rates["mlp"]
+    path = write(results, getattr(args, "out", None) or "results/bench/train.json")
+    if getattr(args, "json", False):
+        print(json.dumps(results, indent=2))
+    print(f"wrote {path}")
+    return 0
