@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Literal, Mapping
 
 import numpy as np
 import torch
@@ -92,6 +92,14 @@ class CADRLConfig:
     # CrowdNav's (collision -20 vs -0.25, goal +10 vs +1); CrowdNav's SGD lr 0.01 diverges on
     # them unscaled, so targets are divided by value_scale (20 = |collision|) for the network.
     value_scale: float = 20.0
+    # --- reward CADRL learns and looks ahead with: "env" = SPEC §5 numbers from EnvConfig;
+    # "crowdnav" = CrowdNav's crowd_sim reward (goal +1, collision -0.25, discomfort
+    # (d - 0.2)·0.5·Δt below 0.2 m, otherwise 0), computed from the env's per-step info.
+    reward: Literal["env", "crowdnav"] = "env"
+    crowdnav_success_reward: float = 1.0
+    crowdnav_collision_penalty: float = -0.25
+    crowdnav_discomfort_dist: float = 0.2
+    crowdnav_discomfort_factor: float = 0.5
     # --- bookkeeping (ours) ---
     log_interval: int = 10            # RL episodes per CSV row
     checkpoint_minutes: float = 3.0   # wall-clock interval between checkpoints
@@ -400,11 +408,19 @@ class CADRLPolicy(Policy):
         dg0 = np.hypot(selfs[:, 5] - selfs[:, 0], selfs[:, 6] - selfs[:, 1])[:, None]
         dg1 = np.hypot(nxt[..., 5] - nxt[..., 0], nxt[..., 6] - nxt[..., 1])
         reached = dg1 < selfs[:, None, 4]
-        disc = np.maximum(-1.0 / np.maximum(hs, 1e-9), cfg.discomfort_min_penalty)
-        reward = np.where(reached, cfg.reward_goal,
-                          np.where(collide, cfg.reward_collision,
-                                   np.where(hs <= cfg.discomfort_dist, disc,
-                                            cfg.progress_weight * (dg0 - dg1))))
+        if self.cfg.reward == "crowdnav":
+            c = self.cfg
+            reward = np.where(collide, c.crowdnav_collision_penalty,
+                              np.where(reached, c.crowdnav_success_reward,
+                                       np.where(hs < c.crowdnav_discomfort_dist,
+                                                (hs - c.crowdnav_discomfort_dist)
+                                                * c.crowdnav_discomfort_factor * dt, 0.0)))
+        else:
+            disc = np.maximum(-1.0 / np.maximum(hs, 1e-9), cfg.discomfort_min_penalty)
+            reward = np.where(reached, cfg.reward_goal,
+                              np.where(collide, cfg.reward_collision,
+                                       np.where(hs <= cfg.discomfort_dist, disc,
+                                                cfg.progress_weight * (dg0 - dg1))))
         terminal = reached | collide
         # value of the propagated state: min over visible neighbours
         pairs = rotate(nxt[:, :, None, :], onext[:, None, :, :]).astype(np.float32)   # [R,A,K,13]

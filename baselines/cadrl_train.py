@@ -146,9 +146,25 @@ def episode_seed(seed: int, phase: int, episode: int) -> tuple[int, np.random.Ge
     return case, np.random.default_rng(ss.spawn(1)[0])
 
 
+def training_reward(env_reward: float, info: dict, cadrl: CADRLConfig, env_cfg: EnvConfig) -> float:
+    """The reward CADRL learns from: the env's (SPEC §5) or CrowdNav's, rebuilt from ``info``
+    (own collision, goal reached, closest surface distance to a human this step)."""
+    if cadrl.reward == "env":
+        return float(env_reward)
+    if info["collision"] is not None:
+        return cadrl.crowdnav_collision_penalty
+    if info["reached_goal"]:
+        return cadrl.crowdnav_success_reward
+    d = info["min_human_distance"]
+    if d < cadrl.crowdnav_discomfort_dist:
+        return (d - cadrl.crowdnav_discomfort_dist) * cadrl.crowdnav_discomfort_factor * env_cfg.time_step
+    return 0.0
+
+
 def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy | None = None,
                 demo: OrcaDemonstrator | None = None, epsilon: float = 0.0,
-                rng: np.random.Generator | None = None) -> dict[str, Any]:
+                rng: np.random.Generator | None = None,
+                cadrl_cfg: CADRLConfig | None = None) -> dict[str, Any]:
     """One episode driven by ``demo`` (ORCA) or ``policy`` (ε-greedy CADRL).
 
     Returns per-robot trajectories (``pairs``, ``mask``, ``rewards``, ``terminal``), the
@@ -156,6 +172,7 @@ def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy |
     number of env steps.
     """
     cfg = env.cfg
+    policy_cfg = cadrl_cfg or (policy.cfg if policy is not None else CADRLConfig())
     obs, _ = env.reset(seed=case_seed)
     agents = list(env.possible_agents)
     R = len(agents)
@@ -181,7 +198,7 @@ def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy |
             t = trajs[r]
             t["pairs"].append(pairs[r])
             t["mask"].append(mask[r])
-            t["rewards"].append(rewards[a])
+            t["rewards"].append(training_reward(rewards[a], info[a], policy_cfg, cfg))
             if info[a]["reached_goal"] or info[a]["collision"] is not None:
                 t["terminal"] = True
                 closed[r] = True
@@ -425,7 +442,7 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
         state["env_steps"] = 0
         for e in range(cfg.il_episodes):
             case, _ = episode_seed(cfg.seed, PHASE_IL, e)
-            ep = run_episode(env, case, demo=demo)
+            ep = run_episode(env, case, demo=demo, cadrl_cfg=cfg)
             state["env_steps"] += ep["steps"]
             win.add(ep, episode_return(ep, gamma_bar))
             for p, m, v in il_samples(ep, gamma_bar, cfg.value_scale):

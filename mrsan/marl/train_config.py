@@ -28,7 +28,7 @@ class ModelConfig:
 @dataclass(frozen=True)
 class PPOConfig:
     learning_rate: float = 5e-4
-    n_steps: int = 128            # decisions per vec-env index per rollout
+    n_steps: int = 32             # decisions per vec-env index per rollout (× 16 copies × N robots)
     n_epochs: int = 5
     minibatches: int = 1          # the paper: one full-batch mini-batch per epoch
     clip_range: float = 0.2
@@ -50,7 +50,8 @@ class PPOConfig:
 @dataclass(frozen=True)
 class TrainConfig:
     env_steps: int = 10_000_000    # budget in environment steps (one Δt of the whole team)
-    num_copies: int = 4            # env copies; the SB3 vec env has num_copies × N entries
+    num_copies: int = 16           # env copies; the SB3 vec env has num_copies × N entries
+                                   # (more copies amortize the per-call cost of the actor)
     num_cpus: int = 1
     vec_backend: Literal["supersuit", "native"] = "supersuit"
     seed: int = 0
