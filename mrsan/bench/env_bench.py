@@ -6,13 +6,11 @@ Counts: an *env step* is one Δt of a whole team; *agent-steps* = env steps × a
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -163,12 +161,3 @@ def run_env_bench(seconds: float = 3.0) -> dict:
         results["cases"].append(case)
     results["startup_s"] = _startup_seconds()
     return results
-
-
-def write(results: dict, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(results, indent=2))
-    tmp.replace(path)
-    return path

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from mrsan.bench.env_bench import write
+from mrsan.run_info import write_json
 
 EXTRACTORS = ("mlp", "srnn", "st_transformer")
 
@@ -61,7 +61,7 @@ def run_train_bench(args: argparse.Namespace) -> int:
             for r in results["runs"]:
                 if r["backend"] == backend:
                     r["ratio_to_mlp"] = r["env_steps_per_s"] / rates["mlp"]
-    path = write(results, getattr(args, "out", None) or "results/bench/train.json")
+    path = write_json(getattr(args, "out", None) or "results/bench/train.json", results)
     if getattr(args, "json", False):
         print(json.dumps(results, indent=2))
     print(f"wrote {path}")

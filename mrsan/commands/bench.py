@@ -36,10 +36,11 @@ def _table(results: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:
     if args.what == "env":
-        from mrsan.bench.env_bench import run_env_bench, write
+        from mrsan.bench.env_bench import run_env_bench
+        from mrsan.run_info import write_json
 
         results = run_env_bench(args.seconds)
-        path = write(results, args.out or "results/bench/env.json")
+        path = write_json(args.out or "results/bench/env.json", results)
         print(json.dumps(results, indent=2) if args.json else _table(results))
         print(f"wrote {path}")
         return 0

@@ -22,17 +22,15 @@ import argparse
 import dataclasses
 import datetime as dt
 import json
-import os
 import platform
 import shlex
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from mrsan.run_info import git_info, write_atomic, write_json
 from mrsan.typed_config import ConfigError, from_mapping
 
 
@@ -52,47 +50,6 @@ class EvalSection:
 
 
 # ------------------------------------------------------------------ shared helpers
-def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode) as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
-
-
-def write_json(path: str | Path, obj: Any) -> Path:
-    return write_atomic(path, json.dumps(obj, indent=2, allow_nan=False, default=str) + "\n")
-
-
-def git_info() -> dict[str, Any]:
-    """Commit hash and dirty flag of the checkout this package runs from (None if not a repo)."""
-    root = Path(__file__).resolve().parents[2]
-
-    def git(*a: str) -> str | None:
-        try:
-            out = subprocess.run(["git", *a], cwd=root, capture_output=True, text=True, timeout=10)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return out.stdout.strip() if out.returncode == 0 else None
-
-    commit = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no")
-    return {"commit": commit, "dirty": bool(status) if status is not None else None}
-
-
 BUDGET_FILES = ("run.json", "metadata.json", "meta.json", "train.json")
 BUDGET_KEYS = ("env_steps", "total_env_steps", "budget_env_steps", "training_env_steps")
 

@@ -161,7 +161,7 @@ def _metric_parts(ep: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, np.n
         "min_human_dist": (mind, has_mind.astype(float), "m",
                            "episodes, closest surface distance of any robot to any human"),
         "discomfort_steps": (ep["discomfort_steps"].mean(axis=1), one, "steps",
-                             f"episodes, per robot"),
+                             "episodes, per robot"),
         "discomfort_frequency": (ep["discomfort_steps"].sum(axis=1), ep["steps"] * N, "fraction",
                                  "robot-steps closer than d_u"),
         "jerk": (ep["jerk"].mean(axis=1), one, "m/s^3", "episodes, mean over robots"),

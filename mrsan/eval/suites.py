@@ -32,8 +32,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from mrsan.env.config import EnvConfig
-from mrsan.env.seeds import (METHOD_KEYS, SLOTS, SUITE_SPAN, TEST_SEED_BASE,  # noqa: F401
-                             VALIDATION_SEED_BASE, scenario, suite_key, suite_seeds)
+from mrsan.env.seeds import SUITE_SPAN, TEST_SEED_BASE, VALIDATION_SEED_BASE, suite_key, suite_seeds
 
 DEFAULT_EPISODES = 500
 BASES = {"test": TEST_SEED_BASE, "validation": VALIDATION_SEED_BASE}

@@ -302,7 +302,7 @@ def table_latex(table: Table) -> str:
 
 def write_table(table: Table, out_stem: str | Path) -> list[Path]:
     """Write ``<out_stem>.md``, ``.csv`` and ``.tex`` atomically; returns the paths."""
-    from mrsan.commands.eval import write_atomic
+    from mrsan.run_info import write_atomic
 
     stem = Path(out_stem)
     paths = []

@@ -20,7 +20,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mrsan.env.config import EnvConfig
 from mrsan.marl.validation import run_validation
-from mrsan.run_info import atomic_write_json
+from mrsan.run_info import write_json
 
 CURVE_FIELDS = ("env_steps", "agent_steps", "updates", "wall_s", "success_rate",
                 "collision_human_rate", "collision_robot_rate", "timeout_rate", "mean_return",
@@ -37,7 +37,7 @@ class TrainingState:
     recent_outcomes: list[str] = field(default_factory=list)
 
     def save(self, path: Path) -> None:
-        atomic_write_json(path, asdict(self))
+        write_json(path, asdict(self))
 
     @classmethod
     def load(cls, path: Path) -> "TrainingState":

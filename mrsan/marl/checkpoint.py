@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from mrsan.run_info import atomic_write_json
+from mrsan.run_info import write_json
 
 POLICY_FILE = "policy.zip"
 
@@ -24,7 +24,7 @@ def export_policy(policy, path: str | Path, meta: dict[str, Any]) -> Path:
     tmp = path.with_name(f".{path.stem}.tmp.zip")
     policy.save(str(tmp))
     tmp.replace(path)
-    atomic_write_json(path.with_suffix(".json"), meta)
+    write_json(path.with_suffix(".json"), meta)
     return path
 
 

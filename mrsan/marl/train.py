@@ -39,7 +39,7 @@ from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.train_config import LearnedMethod, learned_method
 from mrsan.marl.validation import validation_seeds
 from mrsan.marl.vec import make_vec_env
-from mrsan.run_info import atomic_write_json, provenance
+from mrsan.run_info import provenance, write_atomic, write_json
 from mrsan.typed_config import ConfigError, to_dict
 
 NORM_OBS = False  # extractors scale their own inputs; VecNormalize handles returns only
@@ -124,7 +124,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
             if saved.get(key) != resolved[key]:
                 raise ConfigError(f"{run.out} holds a run with a different {key} section; "
                                   "use another --out or the same config to resume")
-    atomic_write_json_yaml(run.config, resolved)
+    write_atomic(run.config, yaml.safe_dump(resolved, sort_keys=False))
     torch.set_num_threads(tc.torch_threads)
 
     state = TrainingState.load(run.state) if resuming else TrainingState()
@@ -152,7 +152,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
     info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
     info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
-    atomic_write_json(run.run_json, info)
+    write_json(run.run_json, info)
 
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
     seeds = validation_seeds(exp.env, tc.eval_episodes)
@@ -190,7 +190,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     info = json.loads(run.run_json.read_text())
     info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
                 wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))
-    atomic_write_json(run.run_json, info)
+    write_json(run.run_json, info)
     return run.out
 
 
@@ -199,12 +199,6 @@ def curve_has(path: Path, env_steps: int) -> bool:
         return False
     lines = path.read_text().strip().splitlines()
     return len(lines) > 1 and int(float(lines[-1].split(",")[0])) == env_steps
-
-
-def atomic_write_json_yaml(path: Path, data: dict) -> None:
-    from mrsan.run_info import atomic_write_text
-
-    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
 
 
 def _raise_interrupt(signum, frame):

@@ -136,7 +136,7 @@ class SpatialBlock(nn.Module):
 
     def forward(self, self_tok: torch.Tensor, ents: torch.Tensor, pos: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         x = torch.cat([(self_tok + self.self_type).unsqueeze(1), ents], dim=1)
-        n, d = x.shape[1], x.shape[2]
+        d = x.shape[2]
         q, k, v = self.qkv(x).split(d, dim=-1)
         att, gate_a = self.attn_out(self.attn(q, k, v, mask)).split(d, dim=-1)
         adj = distance_graph(pos, mask, self.gcn_sigma)

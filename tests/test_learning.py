@@ -1,0 +1,34 @@
+"""A short real training run of each learned method improves its validation return."""
+
+import pandas as pd
+import pytest
+import yaml
+
+from mrsan.experiment import load_experiment
+from mrsan.marl.train import train
+
+METHODS = {
+    "samarl": {"extractor": "st_transformer", "centralized_critic": True},
+    "samarl-ppo": {"extractor": "st_transformer", "centralized_critic": False},
+    "samarl-srnn": {"extractor": "srnn", "centralized_critic": True},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", list(METHODS))
+def test_short_training_improves_return(tmp_path, method):
+    exp = {
+        "name": f"learn_{method}", "method": method,
+        "env": {"num_humans": 2, "num_robots": 2, "fov_deg": 360},
+        "model": METHODS[method],
+        "train": {"env_steps": 20_000, "num_copies": 16, "eval_every_env_steps": 20_000,
+                  "eval_episodes": 32, "checkpoint_minutes": 1e6, "progress_bar": False, "seed": 1,
+                  "vec_backend": "native"},
+    }
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(exp))
+    out = train(load_experiment(path), tmp_path / "run")
+    curve = pd.read_csv(out / "curve.csv")
+    untrained, trained = curve.iloc[0], curve.iloc[-1]
+    assert untrained["env_steps"] == 0 and trained["env_steps"] >= 20_000
+    assert trained["mean_return"] > untrained["mean_return"] + 1.0, curve[["env_steps", "mean_return", "success_rate"]]
