@@ -35,7 +35,8 @@ def shipped_checkpoint(folder: Path, stem: str, config: str) -> Path | None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=500, help="test cases per configuration (default 500)")
     p.add_argument("--workers", type=int, default=2, help="evaluation worker processes (default 2)")
-    p.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of methods")
+    p.add_argument("--methods", default=",".join(METHODS),
+                   help="comma-separated subset of methods to (re)evaluate; the table shows all present")
     p.add_argument("--checkpoints", default="results/checkpoints", help="folder of shipped checkpoints")
     p.add_argument("--eval-dir", default="results/eval", help="where evaluation folders go")
     p.add_argument("--out", default="results/table1", help="table path without suffix")
@@ -48,7 +49,6 @@ def run(args: argparse.Namespace) -> int:
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"--methods has {unknown[0]!r}; Table I methods are {', '.join(METHODS)}")
-    folders = []
     for config in TABLE1_SETTINGS:
         for method in methods:
             stem = METHODS[method]
@@ -64,7 +64,10 @@ def run(args: argparse.Namespace) -> int:
             code = cli(cmd)
             if code:
                 return code
-            folders.append(out)
-    if not folders:
+    # the table shows every Table I evaluation present, also those of earlier runs of this
+    # command (``--methods`` only limits what is re-evaluated now)
+    present = [str(Path(args.eval_dir) / f"{m}_{c}") for c in TABLE1_SETTINGS for m in METHODS
+               if (Path(args.eval_dir) / f"{m}_{c}" / "run.json").is_file()]
+    if not present:
         raise ValueError("nothing was evaluated")
-    return cli(["table", *folders, "--out", args.out])
+    return cli(["table", *present, "--out", args.out])

@@ -1,4 +1,4 @@
-"""Learning curves (paper Fig. 3): validation success rate and return against env steps.
+"""Learning curves (paper Fig. 3): validation success, collision rate and return vs env steps.
 
 Each run folder holds ``curve.csv`` (written by training) and ``run.json``. Runs with the
 same experiment name are seeds of one method; they are interpolated onto a common
@@ -43,6 +43,8 @@ def load_run(path: str | Path) -> Run:
     if not curve_file.is_file():
         raise FileNotFoundError(f"{path} has no curve.csv; is it a training run folder?")
     curve = pd.read_csv(curve_file)
+    if "collision_rate" not in curve:
+        curve["collision_rate"] = curve["collision_human_rate"] + curve["collision_robot_rate"]
     if curve.empty:
         raise ValueError(f"{curve_file} has no rows yet (no validation has run)")
     info = path / "run.json"
@@ -73,9 +75,10 @@ def group_curves(runs: list[Run], metric: str, points: int = 100) -> dict[str, d
 
 def curves_figure(run_dirs: list[str | Path], out: str | Path) -> Path:
     runs = [load_run(p) for p in run_dirs]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
     for ax, metric, label in ((axes[0], "success_rate", "validation success rate"),
-                              (axes[1], "mean_return", "validation return per robot")):
+                              (axes[1], "collision_rate", "validation collision rate"),
+                              (axes[2], "mean_return", "validation return per robot")):
         for name, g in group_curves(runs, metric).items():
             seeds = f"{g['n']} seeds, 95% CI" if g["n"] > 1 else "1 seed"
             line, = ax.plot(g["x"], g["mean"], label=f"{name} ({seeds})")
@@ -85,6 +88,7 @@ def curves_figure(run_dirs: list[str | Path], out: str | Path) -> Path:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].set_ylim(-0.02, 1.02)
+    axes[1].set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=8, loc="best")
     fig.tight_layout()
     out = Path(out)
