@@ -86,8 +86,10 @@ def _local_step(e, P, actions, waypoints,
                 rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
                 hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state,
                 pref, tmp_pos, tmp_vel, s_idx, s_dist, s_lines,
-                r_local, coll, min_hd, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t):
-    """One Δt for env e. Writes r_local[N], coll[e, :]; returns (any_collision, all_reached)."""
+                r_local, parked, goal_prev, reached_now, hd,
+                coll, min_hd, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t):
+    """One Δt for env e. Writes r_local[N], reached_now[N], coll[e, :]; returns
+    (any_collision, all_reached). ``parked``, ``goal_prev`` and ``hd`` are [N] scratch."""
     N = rpos.shape[1]
     M = hpos.shape[1]
     dt = P[P_DT]
@@ -108,8 +110,6 @@ def _local_step(e, P, actions, waypoints,
                     hgoal[e, j, 0] = gx
                     hgoal[e, j, 1] = gy
     # --- robots
-    parked = np.empty(N, dtype=np.bool_)
-    goal_prev = np.empty(N)
     for i in range(N):
         parked[i] = reached[e, i]
         px = rpos[e, i, 0]
@@ -147,9 +147,9 @@ def _local_step(e, P, actions, waypoints,
         rtheta[e, i] = nth
     t[e] += 1
     # --- events on the post-step positions
-    reached_now = np.zeros(N, dtype=np.bool_)
     all_reached = True
     for i in range(N):
+        reached_now[i] = False
         if not parked[i]:
             d = math.hypot(rgoal[e, i, 0] - rpos[e, i, 0], rgoal[e, i, 1] - rpos[e, i, 1])
             if d < rrad[e, i]:
@@ -159,7 +159,6 @@ def _local_step(e, P, actions, waypoints,
         if not reached[e, i]:
             all_reached = False
     any_coll = False
-    hd = np.empty(N)
     for i in range(N):
         best = np.inf
         for j in range(M):
@@ -208,6 +207,10 @@ def _step_kernel(P, actions, live,
     max_steps = int(P[P_MAX_STEPS])
     waypoints = np.zeros((N, 2))
     r_local = np.zeros(N)
+    parked = np.zeros(N, dtype=np.bool_)
+    goal_prev = np.zeros(N)
+    reached_now = np.zeros(N, dtype=np.bool_)
+    hd = np.zeros(N)
     for e in range(E):
         if not live[e]:
             continue
@@ -232,16 +235,15 @@ def _step_kernel(P, actions, live,
         disc = 1.0
         steps_done[e] = 0
         for k in range(T):
-            was_reached = reached[e].copy()
             any_coll, all_reached = _local_step(
                 e, P, actions, waypoints, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
                 hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state, pref, tmp_pos, tmp_vel,
-                s_idx, s_dist, s_lines, r_local, coll, min_hd_dec, disc_steps, disc_sum, path_len,
-                jerk_sum, reach_step, t)
+                s_idx, s_dist, s_lines, r_local, parked, goal_prev, reached_now, hd, coll,
+                min_hd_dec, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t)
             steps_done[e] += 1
             for i in range(N):
                 rewards[e, i] += disc * r_local[i]
-                if reached[e, i] and not was_reached[i]:
+                if reached_now[i]:
                     reached_dec[e, i] = True
             disc *= gamma
             if record:
