@@ -26,6 +26,7 @@ suffixed ``_i``; a CSV holds one configuration so N is fixed):
 from __future__ import annotations
 
 import math
+import sys
 import multiprocessing as mp
 from typing import Any, Iterable, Sequence
 
@@ -117,11 +118,19 @@ def make_eval_env(cfg: EnvConfig, render_mode: str | None = None):
     return CircleCrossingEnv(cfg, render_mode=render_mode)
 
 
+def _one_torch_thread() -> None:
+    """Policies evaluate small batches: one torch thread per process is fastest here, and
+    torch's default (all cores) collapses when worker processes share the cores."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
 def _run_chunk(job: tuple[str, str | None, dict, Sequence[int], str]) -> list[dict[str, Any]]:
     """Worker entry point: (method, checkpoint, env cfg dict, seeds, config name) -> rows."""
     method, checkpoint, cfg_dict, seeds, name = job
     env_cfg = make_env_config(cfg_dict)
     policy = load_policy(method, checkpoint, env_cfg)
+    _one_torch_thread()
     env = make_eval_env(episode_env_config(method, env_cfg, policy))
     return [run_episode(policy, env, s, method, name) for s in seeds]
 
@@ -146,6 +155,7 @@ def evaluate(method: str, checkpoint: str | None, env_cfg: EnvConfig, seeds: Ite
     try:
         if workers == 1 or len(seeds) <= 1 or policy is not None:
             pol = policy if policy is not None else load_policy(method, checkpoint, env_cfg)
+            _one_torch_thread()
             env = make_eval_env(episode_env_config(method, env_cfg, pol))
             for s in seeds:
                 rows.append(run_episode(pol, env, s, method, name))
