@@ -21,6 +21,8 @@ LAYOUT_KEYS = ("num_robots", "num_humans", "history", "action_mode", "decision_i
 
 
 class LearnedPolicy(Policy):
+    supports_batch = True
+
     def __init__(self, policy, meta: dict, source: str):
         self.policy = policy
         self.meta = meta
@@ -43,8 +45,11 @@ class LearnedPolicy(Policy):
     def act(self, observations: Mapping[str, LocalObs]) -> dict[str, np.ndarray]:
         agents = list(observations)
         batch = {k: np.stack([observations[a][k] for a in agents]) for k in observations[agents[0]]}
-        actions = self.policy.predict_local(batch, deterministic=True)
+        actions = self.act_batch(batch)
         return {a: actions[i] for i, a in enumerate(agents)}
+
+    def act_batch(self, observations: Mapping[str, np.ndarray]) -> np.ndarray:
+        return self.policy.predict_local(observations, deterministic=True)
 
 
 def load_policy(checkpoint: str | None, env_cfg: EnvConfig) -> LearnedPolicy:

@@ -30,6 +30,8 @@ class Policy(ABC):
 
     name: str = "policy"
     action_mode: str = "macro"
+    #: True if ``act_batch`` is implemented: the runner then plays many episodes at once
+    supports_batch: bool = False
 
     def reset(self, env_cfg: EnvConfig) -> None:
         """Called before every episode with the env's config (default: remember it)."""
@@ -38,6 +40,12 @@ class Policy(ABC):
     @abstractmethod
     def act(self, observations: Mapping[str, LocalObs]) -> dict[str, np.ndarray]:
         """One action per robot id, from that robot's own observation only."""
+
+    def act_batch(self, observations: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Actions [B, act_dim] for a batch of robots' own observations (local keys, batch first).
+
+        Each row depends only on that robot's observation (decentralized execution)."""
+        raise NotImplementedError(f"{self.name} does not act on batches")
 
     def check_env(self, env_cfg: EnvConfig) -> None:
         """Raise a one-line ValueError if this policy cannot drive an env of ``env_cfg``."""

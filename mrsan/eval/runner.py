@@ -82,12 +82,19 @@ def run_episode(policy: Policy, env, seed: int, method: str | None = None,
         actions = policy.act(strip_global(obs))
         obs, _, _, _, infos = env.step(actions)
     outcome = next(iter(infos.values()))["outcome"]
+    return episode_row(w, 0, cfg, seed, t_min, outcome, method if method is not None else policy.name,
+                       config if config is not None else config_name(cfg))
+
+
+def episode_row(w, e: int, cfg: EnvConfig, seed: int, t_min: np.ndarray, outcome: str,
+                method: str, config: str) -> dict[str, Any]:
+    """The row of finished episode ``e`` of world ``w`` (columns: module docstring)."""
     dt = cfg.time_step
-    steps = int(w.t[0])
+    steps = int(w.t[e])
     time = steps * dt
     row: dict[str, Any] = {
-        "method": method if method is not None else policy.name,
-        "config": config if config is not None else config_name(cfg),
+        "method": method,
+        "config": config,
         "seed": int(seed),
         "outcome": outcome,
         "success": outcome == "success",
@@ -96,20 +103,49 @@ def run_episode(policy: Policy, env, seed: int, method: str | None = None,
         "nav_time": time if outcome == "success" else math.nan,
     }
     for i in range(cfg.num_robots):
-        flags = int(w.collision[0, i])
-        reach = int(w.reach_step[0, i])
-        mind = float(w.episode_min_human_distance[0, i])
-        row[robot_column("reached", i)] = bool(w.reached[0, i])
+        flags = int(w.collision[e, i])
+        reach = int(w.reach_step[e, i])
+        mind = float(w.episode_min_human_distance[e, i])
+        row[robot_column("reached", i)] = bool(w.reached[e, i])
         row[robot_column("collision", i)] = ("human" if flags & COLL_HUMAN else
                                              "robot" if flags & COLL_ROBOT else "")
-        row[robot_column("path_length", i)] = float(w.path_length[0, i])
+        row[robot_column("path_length", i)] = float(w.path_length[e, i])
         row[robot_column("reach_time", i)] = reach * dt if reach >= 0 else math.nan
         row[robot_column("t_min", i)] = float(t_min[i])
         row[robot_column("min_human_dist", i)] = mind if math.isfinite(mind) else math.nan
-        row[robot_column("discomfort_steps", i)] = int(w.discomfort_steps[0, i])
-        row[robot_column("discomfort_dist_sum", i)] = float(w.discomfort_distance_sum[0, i])
-        row[robot_column("jerk", i)] = float(w.jerk_sum[0, i]) / steps if steps else 0.0
+        row[robot_column("discomfort_steps", i)] = int(w.discomfort_steps[e, i])
+        row[robot_column("discomfort_dist_sum", i)] = float(w.discomfort_distance_sum[e, i])
+        row[robot_column("jerk", i)] = float(w.jerk_sum[e, i]) / steps if steps else 0.0
     return row
+
+
+BATCH_EPISODES = 50  # episodes per batched rollout: fixed, so rows never depend on --workers
+
+
+def run_batch(policy: Policy, cfg: EnvConfig, seeds: Sequence[int], method: str,
+              config: str) -> list[dict[str, Any]]:
+    """Play ``seeds`` together in one BatchedWorld with ``policy.act_batch`` (one forward pass
+    per decision for every robot of every episode); same rows as ``run_episode``."""
+    from mrsan.env.parallel_env import episode_outcome
+    from mrsan.env.world import BatchedWorld
+
+    policy.check_env(cfg)
+    policy.reset(cfg)
+    E, N = len(seeds), cfg.num_robots
+    w = BatchedWorld(cfg, E)
+    for e, s in enumerate(seeds):
+        w.reset_env(e, int(s))
+    t_min = np.hypot(w.rgoal[..., 0] - w.rpos[..., 0], w.rgoal[..., 1] - w.rpos[..., 1]) / w.rvpref
+    local = [k for k in w.obs if k != "global"]
+    while True:
+        live = ~(w.terminated | w.truncated)
+        if not live.any():
+            break
+        obs = {k: w.obs[k].reshape((E * N,) + w.obs[k].shape[2:]) for k in local}
+        actions = np.asarray(policy.act_batch(obs), dtype=np.float64).reshape(E, N, -1)
+        w.step(actions, live)
+    return [episode_row(w, e, cfg, s, t_min[e], episode_outcome(w.collision[e], bool(w.reached[e].all())),
+                        method, config) for e, s in enumerate(seeds)]
 
 
 def make_eval_env(cfg: EnvConfig, render_mode: str | None = None):
@@ -131,7 +167,14 @@ def _run_chunk(job: tuple[str, str | None, dict, Sequence[int], str]) -> list[di
     env_cfg = make_env_config(cfg_dict)
     policy = load_policy(method, checkpoint, env_cfg)
     _one_torch_thread()
-    env = make_eval_env(episode_env_config(method, env_cfg, policy))
+    return _play(policy, episode_env_config(method, env_cfg, policy), seeds, method, name)
+
+
+def _play(policy: Policy, cfg: EnvConfig, seeds: Sequence[int], method: str, name: str) -> list[dict[str, Any]]:
+    """Rows of ``seeds``: batched when the policy can act on a batch, else one episode at a time."""
+    if getattr(policy, "supports_batch", False):
+        return [row for c in _chunks(list(seeds), BATCH_EPISODES) for row in run_batch(policy, cfg, c, method, name)]
+    env = make_eval_env(cfg)
     return [run_episode(policy, env, s, method, name) for s in seeds]
 
 
@@ -156,10 +199,11 @@ def evaluate(method: str, checkpoint: str | None, env_cfg: EnvConfig, seeds: Ite
         if workers == 1 or len(seeds) <= 1 or policy is not None:
             pol = policy if policy is not None else load_policy(method, checkpoint, env_cfg)
             _one_torch_thread()
-            env = make_eval_env(episode_env_config(method, env_cfg, pol))
-            for s in seeds:
-                rows.append(run_episode(pol, env, s, method, name))
-                bar.update(1)
+            cfg = episode_env_config(method, env_cfg, pol)
+            step = BATCH_EPISODES if getattr(pol, "supports_batch", False) else 1
+            for c in _chunks(seeds, step):
+                rows.extend(_play(pol, cfg, c, method, name))
+                bar.update(len(c))
         else:
             import dataclasses
 
@@ -167,6 +211,8 @@ def evaluate(method: str, checkpoint: str | None, env_cfg: EnvConfig, seeds: Ite
             load_policy(method, checkpoint, env_cfg)
             cfg_dict = dataclasses.asdict(env_cfg)
             size = max(1, min(25, math.ceil(len(seeds) / (workers * 4))))
+            if getattr(load_policy(method, checkpoint, env_cfg), "supports_batch", False):
+                size = BATCH_EPISODES  # the same batches as with one worker
             jobs = [(method, checkpoint, cfg_dict, c, name) for c in _chunks(seeds, size)]
             ctx = mp.get_context("spawn")
             with ctx.Pool(min(workers, len(jobs))) as pool:

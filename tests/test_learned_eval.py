@@ -1,0 +1,41 @@
+"""Learned checkpoints behind the policy interface: batched evaluation, layout checks."""
+
+import pandas as pd
+import pytest
+import yaml
+
+from mrsan.env.config import make_env_config
+from mrsan.eval.registry import load_policy
+from mrsan.eval.runner import evaluate
+from mrsan.experiment import load_experiment
+from mrsan.marl.train import train
+
+ENV = {"num_humans": 3, "num_robots": 2, "fov_deg": 90}
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("learned")
+    exp = {"name": "tiny", "method": "samarl", "env": ENV, "model": {"extractor": "mlp"},
+           "ppo": {"n_steps": 16},
+           "train": {"env_steps": 300, "num_copies": 2, "eval_episodes": 0, "progress_bar": False}}
+    path = tmp / "exp.yaml"
+    path.write_text(yaml.safe_dump(exp))
+    return str(train(load_experiment(path), tmp / "run") / "final" / "policy.zip")
+
+
+def test_batched_rows_do_not_depend_on_workers(checkpoint):
+    cfg = make_env_config(ENV)
+    seeds = list(range(2**31 - 60, 2**31 - 60 + 55))  # more than one batch of 50
+    one = evaluate("samarl", checkpoint, cfg, seeds, workers=1, progress=False)
+    two = evaluate("samarl", checkpoint, cfg, seeds, workers=2, progress=False)
+    pd.testing.assert_frame_equal(one, two)
+    assert list(one["seed"]) == seeds
+    assert set(one["outcome"]) <= {"success", "collision_human", "collision_robot", "timeout"}
+
+
+def test_checkpoint_layout_mismatch_is_one_line(checkpoint):
+    with pytest.raises(ValueError, match="num_humans=3 but the env has num_humans=10"):
+        load_policy("samarl", checkpoint, make_env_config({"num_robots": 2}))
+    with pytest.raises(FileNotFoundError, match="no policy checkpoint"):
+        load_policy("samarl", "/nonexistent/run", make_env_config(ENV))
