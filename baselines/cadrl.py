@@ -19,13 +19,17 @@ other agent, composed over several neighbours by a minimum, and a one-step looka
   lookahead predicts a terminal event (goal reached or collision): a parked or collided robot
   gets nothing more in this env (CrowdNav always bootstraps; we do not add value past a
   terminal state).
-* **lookahead reward** ``R`` follows the env's reward (SPEC §5, numbers read from EnvConfig),
-  first matching case wins: goal reached (distance < radius) → ``reward_goal``; collision
-  with any visible human or robot → ``reward_collision``; surface distance d to the closest
-  visible human ≤ ``discomfort_dist`` → ``max(−1/d, discomfort_min_penalty)``; otherwise
-  ``progress_weight``·(progress to the goal). Distances are the closest approach during the
-  step (CrowdNav's ``compute_reward``), not only the end-of-step positions the env checks.
-  The team bonus (all robots at goal) is not predicted: a robot cannot see the others' goals.
+* **lookahead reward** ``R`` (``cadrl.reward``): ``env`` follows the env's reward (SPEC §5,
+  numbers read from EnvConfig), first matching case wins: goal reached (distance < radius)
+  → ``reward_goal``; collision with any visible human or robot → ``reward_collision``;
+  surface distance d to the closest visible human ≤ ``discomfort_dist`` →
+  ``max(−1/d, discomfort_min_penalty)``; otherwise ``progress_weight``·(progress to the
+  goal). The team bonus (all robots at goal) is not predicted: a robot cannot see the
+  others' goals. ``crowdnav`` is CrowdNav's ``crowd_sim`` reward instead: collision → −0.25,
+  goal → +1, d < 0.2 m → (d − 0.2)·0.5·Δt, otherwise 0. Either way distances are the
+  closest approach during the step (CrowdNav's ``compute_reward``), not only the
+  end-of-step positions the env checks, and training uses the same reward (for
+  ``crowdnav`` rebuilt from the env's per-step info).
 * **no visible neighbour**: the robot is paired with a dummy agent standing still
   ``sensor_range`` metres straight behind it (opposite its goal direction), so V is the value
   of the robot alone with an agent that never matters.
@@ -88,14 +92,15 @@ class CADRLConfig:
     epsilon_start: float = 0.5
     epsilon_end: float = 0.1
     epsilon_decay: int = 4000
+    # --- reward CADRL learns and looks ahead with (see the module doc): "crowdnav" =
+    # CrowdNav's crowd_sim reward (goal +1, collision -0.25, discomfort (d - 0.2)·0.5·Δt
+    # below 0.2 m, otherwise 0), rebuilt from the env's per-step info; "env" = SPEC §5
+    # numbers from EnvConfig.
+    reward: Literal["env", "crowdnav"] = "crowdnav"
     # --- value units (ours): the network outputs V / value_scale. SPEC §5 rewards are ~20x
-    # CrowdNav's (collision -20 vs -0.25, goal +10 vs +1); CrowdNav's SGD lr 0.01 diverges on
-    # them unscaled, so targets are divided by value_scale (20 = |collision|) for the network.
-    value_scale: float = 20.0
-    # --- reward CADRL learns and looks ahead with: "env" = SPEC §5 numbers from EnvConfig;
-    # "crowdnav" = CrowdNav's crowd_sim reward (goal +1, collision -0.25, discomfort
-    # (d - 0.2)·0.5·Δt below 0.2 m, otherwise 0), computed from the env's per-step info.
-    reward: Literal["env", "crowdnav"] = "env"
+    # CrowdNav's; CrowdNav's SGD (lr 0.01) diverges on them unscaled, so with reward "env"
+    # use value_scale 20 (= |reward_collision|). CrowdNav's reward needs none (1).
+    value_scale: float = 1.0
     crowdnav_success_reward: float = 1.0
     crowdnav_collision_penalty: float = -0.25
     crowdnav_discomfort_dist: float = 0.2

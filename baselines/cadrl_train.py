@@ -25,9 +25,15 @@ Multi-robot: parameter sharing (one network for all robots) and experience from 
 A state with several neighbours is stored as all its visible pairs; its value is the min over
 pairs (CADRL's composition), and the loss is (min_j V(pair_j) − target)².
 
+Rewards are ``cadrl.reward``'s: CrowdNav's (rebuilt from the env's per-step info: own
+collision, goal reached, closest surface distance to a human) or the env's SPEC §5 ones.
+
 Output in ``out_dir``: ``checkpoint.pt`` (model, target model, optimizer, counters, configs,
 git hash; no replay memory, so it stays a few hundred KB), written every
-``checkpoint_minutes`` and at the end, and ``progress.csv``. Running again on the same
+``checkpoint_minutes`` and at the end, and ``progress.csv`` (phase il_demo / il / rl,
+episode, env steps, wall seconds, ε, success / collision / timeout rates and the mean
+discounted return over the episodes since the previous row, value loss in network units,
+replay size). Running again on the same
 ``out_dir`` resumes from the checkpoint: the episode counter continues, the CSV keeps only
 rows up to the checkpoint, and the replay memory is refilled with
 ``resume_refill_episodes`` episodes first. An interrupted imitation phase restarts (it is

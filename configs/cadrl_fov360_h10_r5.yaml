@@ -2,7 +2,8 @@
 # Train: mrsan train configs/cadrl_fov360_h10_r5.yaml  (or python -m baselines.cadrl_train ...)
 # Numbers are CrowdNav's (policy.config, train.config) except the episode budgets, scaled
 # down to about 15 min of one CPU core: il_episodes 3000 -> 1000, rl_episodes 10000 -> 600,
-# epsilon_decay 4000 -> 240 (the same 40 % of training).
+# epsilon_decay 4000 -> 240 (the same 40 % of training). CADRL learns CrowdNav's reward
+# (reward: crowdnav); reward: env (SPEC §5, with value_scale: 20) scored 0 % success here.
 name: cadrl_fov360_h10_r5
 method: cadrl
 env:
@@ -30,7 +31,8 @@ cadrl:
   epsilon_start: 0.5
   epsilon_end: 0.1
   epsilon_decay: 240
-  value_scale: 20.0
+  reward: crowdnav      # CrowdNav's crowd_sim reward (goal +1, collision -0.25, discomfort below 0.2 m)
+  value_scale: 1.0
   log_interval: 10
   checkpoint_minutes: 3.0
   resume_refill_episodes: 10

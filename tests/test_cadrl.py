@@ -78,6 +78,26 @@ def test_81_actions_with_crowdnav_speeds():
     assert CADRLConfig().num_actions == 81
 
 
+@pytest.mark.parametrize("reward, goal, coll", [("env", 10.0, -20.0), ("crowdnav", 1.0, -0.25)])
+def test_lookahead_terminal_rewards(reward, goal, coll):
+    env_cfg = make_env(action_mode="direct").cfg
+    torch.manual_seed(0)
+    pol = make_policy(CADRLConfig(reward=reward, value_scale=20.0 if reward == "env" else 1.0), env_cfg)
+    acts = build_action_space(1.0)[None]          # [1, 81, 2]; index 5 = 1 m/s along +x
+    assert np.allclose(acts[0, 5], [1.0, 0.0])
+    # goal 0.4 m ahead: full speed ahead reaches it (0.15 m < radius) -> terminal, no bootstrap
+    robot = np.array([[0.0, 0.0, 0.0, 0.0, 0.3, 0.4, 0.0, 1.0, 0.0]])
+    far = np.array([[[-10.0, 0.0, 0.0, 0.0, 0.3]]])
+    v = pol.action_values(robot, far, np.ones((1, 1), bool), np.ones((1, 1), bool), acts)
+    assert v[0, 5] == pytest.approx(goal)
+    # a human 0.8 m ahead: full speed ahead ends 0.55 m from it (< 0.6) -> collision
+    robot = np.array([[0.0, 0.0, 0.0, 0.0, 0.3, 5.0, 0.0, 1.0, 0.0]])
+    human = np.array([[[0.8, 0.0, 0.0, 0.0, 0.3]]])
+    v = pol.action_values(robot, human, np.ones((1, 1), bool), np.ones((1, 1), bool), acts)
+    assert v[0, 5] == pytest.approx(coll)
+    assert np.argmax(v[0]) != 5
+
+
 def test_config_section_is_validated():
     exp = load_experiment("configs/cadrl_fov90_h10_r3.yaml")
     cfg = make_cadrl_config(exp.section("cadrl"))
