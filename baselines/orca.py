@@ -38,6 +38,24 @@ ORCA_RADIUS_PAD = 0.01  # CrowdNav's ORCA radius = r + 0.01 + safety_space
 
 
 @njit(cache=True)
+def _append_visible(entities, mask, pad, v_pref, pos, vel, pref, radius, max_speed, n):
+    """Append the visible rows of ``entities`` ([K, 5] relative) as ORCA agents from slot n;
+    their preferred velocity is their current one. Returns the next free slot."""
+    for j in range(entities.shape[0]):
+        if mask[j] > 0.5:
+            pos[n, 0] = entities[j, 0]
+            pos[n, 1] = entities[j, 1]
+            vel[n, 0] = entities[j, 2]
+            vel[n, 1] = entities[j, 3]
+            pref[n, 0] = entities[j, 2]
+            pref[n, 1] = entities[j, 3]
+            radius[n] = entities[j, 4] + pad
+            max_speed[n] = v_pref  # others' new velocities are not used
+            n += 1
+    return n
+
+
+@njit(cache=True)
 def orca_desired_velocity(self_vec, humans, humans_mask, robots, robots_mask, pad,
                           neighbor_dist, max_neighbors, time_horizon, time_step,
                           pos, vel, pref, radius, max_speed, out_pos, out_vel,
@@ -64,29 +82,8 @@ def orca_desired_velocity(self_vec, humans, humans_mask, robots, robots_mask, pa
         pref[0, 1] = gy * v_pref
     radius[0] = self_vec[4] + pad
     max_speed[0] = v_pref
-    n = 1
-    for j in range(humans.shape[0]):
-        if humans_mask[j] > 0.5:
-            pos[n, 0] = humans[j, 0]
-            pos[n, 1] = humans[j, 1]
-            vel[n, 0] = humans[j, 2]
-            vel[n, 1] = humans[j, 3]
-            pref[n, 0] = humans[j, 2]
-            pref[n, 1] = humans[j, 3]
-            radius[n] = humans[j, 4] + pad
-            max_speed[n] = v_pref  # others' new velocities are not used
-            n += 1
-    for j in range(robots.shape[0]):
-        if robots_mask[j] > 0.5:
-            pos[n, 0] = robots[j, 0]
-            pos[n, 1] = robots[j, 1]
-            vel[n, 0] = robots[j, 2]
-            vel[n, 1] = robots[j, 3]
-            pref[n, 0] = robots[j, 2]
-            pref[n, 1] = robots[j, 3]
-            radius[n] = robots[j, 4] + pad
-            max_speed[n] = v_pref
-            n += 1
+    n = _append_visible(humans, humans_mask, pad, v_pref, pos, vel, pref, radius, max_speed, 1)
+    n = _append_visible(robots, robots_mask, pad, v_pref, pos, vel, pref, radius, max_speed, n)
     orca_crowd_step(pos[:n], vel[:n], pref[:n], radius[:n], max_speed[:n], time_step,
                     neighbor_dist, max_neighbors, time_horizon, out_pos[:n], out_vel[:n],
                     s_idx, s_dist, s_lines)

@@ -73,6 +73,16 @@ def in_view(dx, dy, theta, fov_half, sensor_range, full_view):
 
 
 @njit(cache=True)
+def _put(row, dx, dy, vx, vy, radius):
+    """One entity slot: relative position, world-frame velocity, radius."""
+    row[0] = dx
+    row[1] = dy
+    row[2] = vx
+    row[3] = vy
+    row[4] = radius
+
+
+@njit(cache=True)
 def _shift(buf, e, i):
     L = buf.shape[2]
     for t in range(L - 1):
@@ -112,16 +122,11 @@ def write_frame(e, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, hpos, hvel,
         for j in range(M):
             dx = hpos[e, j, 0] - px
             dy = hpos[e, j, 1] - py
-            h = hum_h[e, i, cur, j]
             if in_view(dx, dy, th, fov_half, sensor_range, full_view):
-                h[0] = dx
-                h[1] = dy
-                h[2] = hvel[e, j, 0]
-                h[3] = hvel[e, j, 1]
-                h[4] = hrad[e, j]
+                _put(hum_h[e, i, cur, j], dx, dy, hvel[e, j, 0], hvel[e, j, 1], hrad[e, j])
                 hum_m[e, i, cur, j] = 1.0
             else:
-                h[:] = 0.0
+                hum_h[e, i, cur, j, :] = 0.0
                 hum_m[e, i, cur, j] = 0.0
         rob_h[e, i, cur, :, :] = 0.0
         rob_m[e, i, cur, :] = 0.0
@@ -132,12 +137,7 @@ def write_frame(e, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, hpos, hvel,
             dx = rpos[e, j, 0] - px
             dy = rpos[e, j, 1] - py
             if in_view(dx, dy, th, fov_half, sensor_range, full_view):
-                r = rob_h[e, i, cur, k]
-                r[0] = dx
-                r[1] = dy
-                r[2] = rvel[e, j, 0]
-                r[3] = rvel[e, j, 1]
-                r[4] = rrad[e, j]
+                _put(rob_h[e, i, cur, k], dx, dy, rvel[e, j, 0], rvel[e, j, 1], rrad[e, j])
                 rob_m[e, i, cur, k] = 1.0
             k += 1
     # joint state for the critic (identical for all robots but the one-hot id tail)
