@@ -120,7 +120,13 @@ def _learned(method: str) -> bool:
 
 
 def missing_text(method: str) -> str:
-    return "not trained yet" if _learned(method) else "not evaluated yet"
+    """A learned method without a (shipped) checkpoint is "not trained yet"; a baseline or a
+    privileged variant that reuses another row's checkpoint is "not evaluated yet"."""
+    try:
+        privileged = registry.get(method).privileged
+    except ValueError:
+        privileged = False
+    return "not trained yet" if _learned(method) and not privileged else "not evaluated yet"
 
 
 def ours(entry: Entry | None, key: str) -> float | None:
