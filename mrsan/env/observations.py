@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from gymnasium import spaces
 from numba import njit
 
 from mrsan.sim.dynamics import wrap_angle
@@ -44,6 +45,15 @@ def observation_shapes(num_robots: int, num_humans: int, history: int) -> dict[s
         "robots_mask": (history, k),
         "global": (global_dim(num_robots, num_humans),),
     }
+
+
+def observation_space(num_robots: int, num_humans: int, history: int) -> spaces.Dict:
+    """One robot's observation space: unbounded float32 Boxes, masks in [0, 1]."""
+    def box(key: str, shape: tuple[int, ...]) -> spaces.Box:
+        lo, hi = (0.0, 1.0) if key.endswith("_mask") else (-np.inf, np.inf)
+        return spaces.Box(lo, hi, shape, dtype=np.float32)
+
+    return spaces.Dict({k: box(k, s) for k, s in observation_shapes(num_robots, num_humans, history).items()})
 
 
 def allocate_buffers(num_envs: int, num_robots: int, num_humans: int, history: int) -> dict[str, np.ndarray]:

@@ -17,7 +17,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from mrsan.env.config import EnvConfig, make_env_config
-from mrsan.env.observations import observation_shapes
+from mrsan.env.observations import observation_space
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.env.world import COLL_HUMAN, COLL_ROBOT, BatchedWorld
 
@@ -54,13 +54,7 @@ class CircleCrossingEnv(ParallelEnv):
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self.agents: list[str] = []
         self.world = BatchedWorld(self.cfg, 1, record=render_mode is not None)
-        shapes = observation_shapes(n, self.cfg.num_humans, self.cfg.history)
-
-        def box(key: str, shape: tuple[int, ...]) -> spaces.Box:
-            lo, hi = (0.0, 1.0) if key.endswith("_mask") else (-np.inf, np.inf)
-            return spaces.Box(lo, hi, shape, dtype=np.float32)
-
-        self._obs_spaces = {a: spaces.Dict({k: box(k, s) for k, s in shapes.items()})
+        self._obs_spaces = {a: observation_space(n, self.cfg.num_humans, self.cfg.history)
                             for a in self.possible_agents}
         self._act_spaces = {a: spaces.Box(-1.0, 1.0, (self.world.action_dim,), dtype=np.float32)
                             for a in self.possible_agents}

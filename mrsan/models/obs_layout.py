@@ -23,8 +23,9 @@ key                       shape               content
 ========================  ==================  ==============================================
 
 The actor-side extractors read only :data:`LOCAL_KEYS`; ``global`` is for the
-centralized critic (CTDE). This module imports only numpy and gymnasium at import
-time (the env uses it); :func:`ego_features` imports torch lazily.
+centralized critic (CTDE). The layout itself (key names, widths, the space) is defined
+once, in ``mrsan.env.observations``, and imported here; this module adds the extractor-side
+helpers and does not import torch at import time (:func:`ego_features` imports it lazily).
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 from gymnasium import spaces
 
+from mrsan.env.observations import (ENTITY_DIM, LOCAL_KEYS, ROBOT_GLOBAL_DIM, SELF_DIM,  # noqa: F401
+                                    global_dim, observation_space, robot_slots)
+
 SELF_KEY = "self"
 SELF_MASK_KEY = "self_mask"
 HUMANS_KEY = "humans"
@@ -43,15 +47,11 @@ ROBOTS_KEY = "robots"
 ROBOTS_MASK_KEY = "robots_mask"
 GLOBAL_KEY = "global"
 
-#: The keys an actor (decentralized execution) may read.
-LOCAL_KEYS: tuple[str, ...] = (SELF_KEY, SELF_MASK_KEY, HUMANS_KEY, HUMANS_MASK_KEY, ROBOTS_KEY, ROBOTS_MASK_KEY)
 local_keys = LOCAL_KEYS  # the name used in the brief
 
 #: Widths of the raw rows.
-SELF_DIM = 9  # px, py, vx, vy, radius, gx, gy, v_pref, theta
-ENTITY_DIM = 5  # rel px, rel py, vx, vy, radius
-GLOBAL_ROBOT_DIM = 10  # px, py, vx, vy, radius, gx, gy, v_pref, theta, at_goal
-GLOBAL_HUMAN_DIM = 5  # px, py, vx, vy, radius
+GLOBAL_ROBOT_DIM = ROBOT_GLOBAL_DIM  # px, py, vx, vy, radius, gx, gy, v_pref, theta, at_goal
+GLOBAL_HUMAN_DIM = ENTITY_DIM  # px, py, vx, vy, radius
 
 #: Column indices inside a ``self`` row.
 S_PX, S_PY, S_VX, S_VY, S_RADIUS, S_GX, S_GY, S_VPREF, S_THETA = range(SELF_DIM)
@@ -65,16 +65,11 @@ ENTITY_FEAT_DIM = 11
 
 def num_other_slots(num_robots: int) -> int:
     """K: the number of other-robot slots (at least one, masked when N == 1)."""
-    return max(int(num_robots) - 1, 1)
-
-
-def global_dim(num_robots: int, num_humans: int) -> int:
-    """Width of the ``global`` vector: N*10 + M*5 + N."""
-    return int(num_robots) * GLOBAL_ROBOT_DIM + int(num_humans) * GLOBAL_HUMAN_DIM + int(num_robots)
+    return robot_slots(int(num_robots))
 
 
 def make_observation_space(num_robots: int, num_humans: int, history: int = 5, *, include_global: bool = True) -> spaces.Dict:
-    """The per-robot observation space (one robot's view), as the env builds it.
+    """The per-robot observation space (one robot's view), exactly as the env builds it.
 
     Masks are Boxes in [0, 1]; states are unbounded float32 Boxes.
     ``include_global=False`` gives the actor-only (local) space.
@@ -82,25 +77,8 @@ def make_observation_space(num_robots: int, num_humans: int, history: int = 5, *
     n, m, hist = int(num_robots), int(num_humans), int(history)
     if n < 1 or m < 0 or hist < 1:
         raise ValueError(f"need num_robots >= 1, num_humans >= 0, history >= 1; got {n}, {m}, {hist}")
-    k = num_other_slots(n)
-
-    def box(*shape: int) -> spaces.Box:
-        return spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
-
-    def mask(*shape: int) -> spaces.Box:
-        return spaces.Box(0.0, 1.0, shape=shape, dtype=np.float32)
-
-    d: dict[str, spaces.Space] = {
-        SELF_KEY: box(hist, SELF_DIM),
-        SELF_MASK_KEY: mask(hist),
-        HUMANS_KEY: box(hist, m, ENTITY_DIM),
-        HUMANS_MASK_KEY: mask(hist, m),
-        ROBOTS_KEY: box(hist, k, ENTITY_DIM),
-        ROBOTS_MASK_KEY: mask(hist, k),
-    }
-    if include_global:
-        d[GLOBAL_KEY] = box(global_dim(n, m))
-    return spaces.Dict(d)
+    space = observation_space(n, m, hist)
+    return space if include_global else local_space(space)
 
 
 def local_space(space: spaces.Dict) -> spaces.Dict:
