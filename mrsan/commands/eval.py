@@ -21,15 +21,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime as dt
-import json
 import platform
 import shlex
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
+from mrsan.eval.budget import training_budget
 from mrsan.run_info import git_info, write_atomic, write_json
 from mrsan.typed_config import ConfigError, from_mapping
 
@@ -50,43 +50,6 @@ class EvalSection:
 
 
 # ------------------------------------------------------------------ shared helpers
-BUDGET_FILES = ("run.json", "metadata.json", "meta.json", "train.json")
-BUDGET_KEYS = ("env_steps", "total_env_steps", "budget_env_steps", "training_env_steps")
-
-
-def training_budget(checkpoint: str | None, policy: Any = None) -> dict[str, Any] | None:
-    """The training budget (environment steps) behind a checkpoint, if recorded.
-
-    Looked up, first hit wins: the policy's ``training_env_steps`` attribute; then in the
-    checkpoint's JSON metadata — ``<checkpoint>.json``, or ``run.json`` / ``metadata.json`` /
-    ``meta.json`` / ``train.json`` in the checkpoint folder (or the checkpoint itself if it
-    is a folder) — the key ``env_steps`` (or ``total_env_steps``, ``budget_env_steps``,
-    ``training_env_steps``), at top level or under ``train``.
-    """
-    steps = getattr(policy, "training_env_steps", None) if policy is not None else None
-    if isinstance(steps, (int, float)) and steps > 0:
-        return {"env_steps": int(steps), "source": "policy"}
-    if not checkpoint:
-        return None
-    ck = Path(checkpoint)
-    folder = ck if ck.is_dir() else ck.parent
-    candidates = [ck.with_name(ck.name + ".json")] + [folder / f for f in BUDGET_FILES]
-    for cand in candidates:
-        if not cand.is_file():
-            continue
-        try:
-            meta = json.loads(cand.read_text())
-        except (OSError, ValueError):
-            continue
-        for scope in (meta, meta.get("train") if isinstance(meta, dict) else None):
-            if isinstance(scope, dict):
-                for key in BUDGET_KEYS:
-                    v = scope.get(key)
-                    if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0:
-                        return {"env_steps": int(v), "source": str(cand)}
-    return None
-
-
 # ------------------------------------------------------------------ the command
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", help="registry name (orca, orca-full, cadrl, cadrl-full, samarl-ppo, "

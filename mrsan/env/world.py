@@ -424,3 +424,28 @@ class BatchedWorld:
     def human_states(self, e: int = 0) -> np.ndarray:
         """[M, 5]: px, py, vx, vy, radius."""
         return np.concatenate([self.hpos[e], self.hvel[e], self.hrad[e][:, None]], axis=1)
+
+
+def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray, np.ndarray]:
+    """Play every case of ``seeds`` to its end in one BatchedWorld.
+
+    ``predict`` maps the robots' local observations (no ``global``; batch first, E·N rows) to
+    actions [E·N, act_dim]: one call per decision for every robot of every episode. Returns the
+    finished world (its per-episode accumulators), the undiscounted decision-reward sums [E, N]
+    and the robots' start positions [E, N, 2].
+    """
+    E, N = len(seeds), cfg.num_robots
+    world = BatchedWorld(cfg, E)
+    for e, s in enumerate(seeds):
+        world.reset_env(e, int(s))
+    starts = world.rpos.copy()
+    local = [k for k in world.obs if k != "global"]
+    returns = np.zeros((E, N))
+    while True:
+        live = ~(world.terminated | world.truncated)
+        if not live.any():
+            return world, returns, starts
+        obs = {k: world.obs[k].reshape((E * N,) + world.obs[k].shape[2:]) for k in local}
+        actions = np.asarray(predict(obs), dtype=np.float64).reshape(E, N, world.action_dim)
+        world.step(actions, live)
+        returns[live] += world.rewards[live]

@@ -127,23 +127,12 @@ def run_batch(policy: Policy, cfg: EnvConfig, seeds: Sequence[int], method: str,
     """Play ``seeds`` together in one BatchedWorld with ``policy.act_batch`` (one forward pass
     per decision for every robot of every episode); same rows as ``run_episode``."""
     from mrsan.env.parallel_env import episode_outcome
-    from mrsan.env.world import BatchedWorld
+    from mrsan.env.world import play_batch
 
     policy.check_env(cfg)
     policy.reset(cfg)
-    E, N = len(seeds), cfg.num_robots
-    w = BatchedWorld(cfg, E)
-    for e, s in enumerate(seeds):
-        w.reset_env(e, int(s))
-    t_min = np.hypot(w.rgoal[..., 0] - w.rpos[..., 0], w.rgoal[..., 1] - w.rpos[..., 1]) / w.rvpref
-    local = [k for k in w.obs if k != "global"]
-    while True:
-        live = ~(w.terminated | w.truncated)
-        if not live.any():
-            break
-        obs = {k: w.obs[k].reshape((E * N,) + w.obs[k].shape[2:]) for k in local}
-        actions = np.asarray(policy.act_batch(obs), dtype=np.float64).reshape(E, N, -1)
-        w.step(actions, live)
+    w, _, starts = play_batch(cfg, seeds, policy.act_batch)
+    t_min = np.hypot(w.rgoal[..., 0] - starts[..., 0], w.rgoal[..., 1] - starts[..., 1]) / w.rvpref
     return [episode_row(w, e, cfg, s, t_min[e], episode_outcome(w.collision[e], bool(w.reached[e].all())),
                         method, config) for e, s in enumerate(seeds)]
 

@@ -152,7 +152,7 @@ def budget_text(table: Table, method: str) -> str:
             continue
         b = e.run.get("training_budget")
         if not b and e.run.get("checkpoint"):
-            from mrsan.commands.eval import training_budget
+            from mrsan.eval.budget import training_budget
 
             b = training_budget(e.run["checkpoint"])
         found.append(f"{c}: " + (f"{b['env_steps']:.3g} env steps" if b else "unknown"))

@@ -61,6 +61,11 @@ def _supersuit_vector(cfg: EnvConfig, num_copies: int, num_cpus: int, obs_space,
     return MakeCPUAsyncConstructor(min(num_cpus, num_copies))(fns, obs_space, act_space)
 
 
+def _own_copy(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """float32 copies: SuperSuit reuses its buffers between steps."""
+    return {k: np.array(v, dtype=np.float32, copy=True) for k, v in obs.items()}
+
+
 class SuperSuitVecEnv(TeamVecEnv):
     """``num_copies`` ParallelEnv copies through SuperSuit; VecEnv index = copy · N + robot."""
 
@@ -71,7 +76,7 @@ class SuperSuitVecEnv(TeamVecEnv):
     def _reset_all(self, seed: int) -> dict[str, np.ndarray]:
         obs, infos = self.venv.reset(seed=seed, options={BASE_SEED_OPTION: seed})
         self.reset_infos = [dict(i) for i in infos]
-        return {k: np.array(v, dtype=np.float32, copy=True) for k, v in obs.items()}
+        return _own_copy(obs)
 
     def step_wait(self):
         obs, rewards, terms, truncs, infos = self.venv.step(self._actions)
@@ -84,8 +89,7 @@ class SuperSuitVecEnv(TeamVecEnv):
             if dones[i]:
                 info["TimeLimit.truncated"] = bool(truncs[i] and not terms[i])
             out_infos.append(info)
-        obs = {k: np.array(v, dtype=np.float32, copy=True) for k, v in obs.items()}
-        return obs, np.asarray(rewards, dtype=np.float32), dones, out_infos
+        return _own_copy(obs), np.asarray(rewards, dtype=np.float32), dones, out_infos
 
     def close(self) -> None:
         self.venv.close()

@@ -1,7 +1,7 @@
 """Fast validation rollouts during training: a fixed suite of cases stepped as one batch.
 
-All validation episodes run together in one ``BatchedWorld`` (E = episodes), so the policy
-gets one forward pass per decision for every robot of every episode. The actor reads only
+All validation episodes run together (``mrsan.env.world.play_batch``), so the policy gets
+one forward pass per decision for every robot of every episode. The actor reads only
 the local keys; outcomes follow the evaluation's definitions (SPEC §7).
 """
 
@@ -13,7 +13,8 @@ import numpy as np
 
 from mrsan.env.config import EnvConfig
 from mrsan.env.seeds import suite_seeds
-from mrsan.env.world import COLL_HUMAN, COLL_ROBOT, BatchedWorld
+from mrsan.env.parallel_env import episode_outcome
+from mrsan.env.world import play_batch
 
 Predict = Callable[[dict[str, np.ndarray]], np.ndarray]
 
@@ -25,25 +26,12 @@ def validation_seeds(cfg: EnvConfig, n: int) -> np.ndarray:
 
 def run_validation(predict: Predict, cfg: EnvConfig, seeds: np.ndarray) -> dict[str, float]:
     """Success/collision/timeout rates and mean per-robot (undiscounted) return over ``seeds``."""
-    E, N = len(seeds), cfg.num_robots
-    world = BatchedWorld(cfg, E)
-    for e, s in enumerate(seeds):
-        world.reset_env(e, int(s))
-    returns = np.zeros((E, N))
-    while True:
-        live = ~(world.terminated | world.truncated)
-        if not live.any():
-            break
-        obs = {k: v.reshape((E * N,) + v.shape[2:]) for k, v in world.obs.items()}
-        actions = np.asarray(predict(obs), dtype=np.float64).reshape(E, N, world.action_dim)
-        world.step(actions, live)
-        returns[live] += world.rewards[live]
-    coll = world.collision
-    human = (coll & COLL_HUMAN).any(axis=1)
-    robot = (coll & COLL_ROBOT).any(axis=1) & ~human
-    success = world.reached.all(axis=1) & ~human & ~robot
-    timeout = ~success & ~human & ~robot
-    return {"success_rate": float(success.mean()), "collision_human_rate": float(human.mean()),
-            "collision_robot_rate": float(robot.mean()), "timeout_rate": float(timeout.mean()),
+    world, returns, _ = play_batch(cfg, seeds, predict)
+    outcomes = np.array([episode_outcome(world.collision[e], bool(world.reached[e].all()))
+                         for e in range(len(seeds))])
+    success = outcomes == "success"
+    rate = lambda o: float((outcomes == o).mean())  # noqa: E731
+    return {"success_rate": rate("success"), "collision_human_rate": rate("collision_human"),
+            "collision_robot_rate": rate("collision_robot"), "timeout_rate": rate("timeout"),
             "mean_return": float(returns.mean()),
             "mean_time_success": float((world.t[success] * cfg.time_step).mean()) if success.any() else float("nan")}
