@@ -1,4 +1,4 @@
-"""``mrsan bench env|train``: throughput benchmarks, written to results/bench/<name>.json."""
+"""``mrsan bench env|train|learn``: throughput and learning benchmarks, written to results/bench/<name>.json."""
 
 from __future__ import annotations
 
@@ -7,13 +7,27 @@ import json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=["env", "train"], help="which benchmark")
+    p.add_argument("what", choices=["env", "train", "learn"],
+                   help="env: simulator throughput; train: training env-steps/s per extractor; "
+                        "learn: the learning ladder (validation success vs env steps)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--seconds", type=float, default=3.0, help="measuring time per case (env)")
     p.add_argument("--out", help="output file (default results/bench/<what>.json)")
-    p.add_argument("--env-steps", type=int, default=20_000, help="budget per extractor (train)")
+    p.add_argument("--env-steps", type=int, help="budget per run (train: default 20000; learn: the stage's)")
     p.add_argument("--backends", default="supersuit,native", help="vec backends to measure (train)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (train)")
+    p.add_argument("--stages", help="learn: comma-separated stages (default S1,S2,S3,S4)")
+    p.add_argument("--seeds", type=int, default=1, help="learn: seeds per stage")
+    p.add_argument("--first-seed", type=int, default=0, help="learn: first training seed")
+    p.add_argument("--method", default="samarl", help="learn: samarl, samarl-ppo, samarl-srnn or mlp")
+    p.add_argument("--preset", help="learn: PPO preset (default or paper)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="learn: override a setting, e.g. --set ppo.minibatches=4 (repeatable)")
+    p.add_argument("--label", help="learn: name of this variant in learn.json (default: the preset)")
+    p.add_argument("--eval-every", type=int, help="learn: validation interval in env steps (default: the stage's)")
+    p.add_argument("--eval-episodes", type=int, default=64, help="learn: validation cases")
+    p.add_argument("--runs", help="learn: folder of the run folders (default runs/bench_learn)")
+    p.add_argument("--figure", help="learn: figure path (default results/figures/learning_ladder.png)")
 
 
 def _table(results: dict) -> str:
@@ -44,6 +58,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(results, indent=2) if args.json else _table(results))
         print(f"wrote {path}")
         return 0
+    if args.what == "learn":
+        from mrsan.bench.learn_bench import run_learn_bench
+
+        return run_learn_bench(args)
     from mrsan.bench.train_bench import run_train_bench
 
     return run_train_bench(args)

@@ -4,7 +4,9 @@ Agents are ``robot_0 … robot_{N-1}``; all stay in ``env.agents`` until the epi
 (any collision or all robots at goal terminates, the time limit truncates), then all
 leave together. Observations are the Dict of ``mrsan.env.observations``; actions are
 ``Box(-1, 1, (2,))`` waypoints in macro mode or ``Box(-1, 1, (3,))`` =
-[a_x/a_max, a_y/a_max, Δθ/Δθ_max] in direct mode. The simulation itself lives in
+[a_x/a_max, a_y/a_max, Δθ/Δθ_max] in direct mode. Finite values outside the box are
+accepted: a waypoint (and a direct-mode acceleration) longer than 1 is scaled onto the unit
+disc by its norm, keeping its direction (SPEC §2, §3); Δθ is clamped. The simulation itself lives in
 ``BatchedWorld`` (here with one env).
 """
 

@@ -220,8 +220,10 @@ def _step_kernel(P, actions, live,
             min_hd_dec[e, i] = np.inf
         if P[P_MACRO] > 0.0:
             for i in range(N):
-                ux = min(max(actions[e, i, 0], -1.0), 1.0)
-                uy = min(max(actions[e, i, 1], -1.0), 1.0)
+                # SPEC §3: scale the raw 2-vector onto the unit disc by its norm, never per
+                # component (a per-axis clip bends the waypoint's direction)
+                ux = actions[e, i, 0]
+                uy = actions[e, i, 1]
                 n = math.hypot(ux, uy)
                 if n > 1.0:
                     ux /= n
@@ -431,8 +433,9 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
 
     ``predict`` maps the robots' local observations (no ``global``; batch first, E·N rows) to
     actions [E·N, act_dim]: one call per decision for every robot of every episode. Returns the
-    finished world (its per-episode accumulators), the undiscounted decision-reward sums [E, N]
-    and the robots' start positions [E, N, 2].
+    finished world (its per-episode accumulators, plus ``closest_goal_distance`` [E, N]: each
+    robot's closest approach to its goal at decision times), the undiscounted decision-reward
+    sums [E, N] and the robots' start positions [E, N, 2].
     """
     E, N = len(seeds), cfg.num_robots
     world = BatchedWorld(cfg, E)
@@ -441,6 +444,7 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
     starts = world.rpos.copy()
     local = [k for k in world.obs if k != "global"]
     returns = np.zeros((E, N))
+    world.closest_goal_distance = np.hypot(*(world.rgoal - world.rpos).transpose(2, 0, 1))
     while True:
         live = ~(world.terminated | world.truncated)
         if not live.any():
@@ -449,3 +453,5 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
         actions = np.asarray(predict(obs), dtype=np.float64).reshape(E, N, world.action_dim)
         world.step(actions, live)
         returns[live] += world.rewards[live]
+        np.minimum(world.closest_goal_distance, np.hypot(*(world.rgoal - world.rpos).transpose(2, 0, 1)),
+                   out=world.closest_goal_distance)

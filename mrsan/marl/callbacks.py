@@ -24,7 +24,12 @@ from mrsan.run_info import write_json
 
 CURVE_FIELDS = ("env_steps", "agent_steps", "updates", "wall_s", "success_rate",
                 "collision_human_rate", "collision_robot_rate", "timeout_rate", "mean_return",
-                "mean_time_success", "train_success_rate")
+                "mean_time_success", "train_success_rate", "robot_goal_rate", "closest_goal_distance",
+                "final_goal_distance", "discomfort_fraction", "policy_std", "approx_kl", "clip_fraction",
+                "explained_variance", "active_fraction")
+#: statistics of the latest PPO update copied into the curve (MAPPO.last_update key -> column)
+UPDATE_FIELDS = {"std": "policy_std", "approx_kl": "approx_kl", "clip_fraction": "clip_fraction",
+                 "explained_variance": "explained_variance", "active_fraction": "active_fraction"}
 
 
 @dataclass
@@ -125,6 +130,8 @@ class ValidationCallback(BaseCallback):
         row = dict(stats, env_steps=self.state.env_steps, agent_steps=self.state.env_steps * self.num_robots,
                    updates=self.state.updates, wall_s=round(self.state.wall_s, 2),
                    train_success_rate=float(np.mean([o == "success" for o in recent])) if recent else "")
+        update = getattr(self.model, "last_update", None) or {}
+        row.update({col: round(update[key], 6) for key, col in UPDATE_FIELDS.items() if key in update})
         for k, v in stats.items():
             self.logger.record(f"val/{k}", v)
         self.curve.append(row)

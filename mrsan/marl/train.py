@@ -27,7 +27,6 @@ from pathlib import Path
 
 import torch
 import yaml
-from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
@@ -35,8 +34,9 @@ from stable_baselines3.common.vec_env import VecNormalize
 from mrsan.experiment import Experiment
 from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, TrainingState,
                                   ValidationCallback)
+from mrsan.marl.mappo import MAPPO
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
-from mrsan.marl.train_config import LearnedMethod, learned_method
+from mrsan.marl.train_config import LearnedMethod, PPOConfig, learned_method
 from mrsan.marl.validation import validation_seeds
 from mrsan.marl.vec import make_vec_env
 from mrsan.run_info import provenance, write_atomic, write_json
@@ -56,10 +56,22 @@ def policy_kwargs(method: LearnedMethod) -> dict:
                   features_extractor_kwargs=dict(m.extractor_kwargs),
                   centralized_critic=m.centralized_critic,
                   net_arch=dict(pi=list(m.pi_layers), vf=list(m.vf_layers)),
-                  log_std_init=m.log_std_init)
+                  log_std_init=m.log_std_init,
+                  # one multi-tensor Adam step instead of a Python loop over ~100 small tensors
+                  optimizer_kwargs=dict(foreach=True))
     if m.critic_kwargs:
         kwargs["critic_extractor_kwargs"] = dict(m.critic_kwargs)
     return kwargs
+
+
+def learning_rate_schedule(pc: PPOConfig):
+    """SB3 learning rate: a constant, or linear from ``learning_rate`` to 0 over the budget
+    (SB3's progress_remaining goes 1 -> 0 over each ``learn`` call; the trainer's calls span
+    the rest of the budget)."""
+    if pc.lr_schedule == "constant":
+        return pc.learning_rate
+    lr = float(pc.learning_rate)
+    return lambda progress_remaining: lr * max(progress_remaining, 0.0)
 
 
 def decision_gamma(exp: Experiment, method: LearnedMethod) -> float:
@@ -91,7 +103,7 @@ class _Run:
         return self.model.exists() and self.state.exists()
 
 
-def _save_checkpoint(run: _Run, model: PPO, venv: VecNormalize, state: TrainingState) -> None:
+def _save_checkpoint(run: _Run, model: MAPPO, venv: VecNormalize, state: TrainingState) -> None:
     run.ckpt.mkdir(parents=True, exist_ok=True)
     tmp_model = run.ckpt / ".last.tmp.zip"
     model.save(tmp_model)
@@ -134,19 +146,21 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     if resuming:
         venv = VecNormalize.load(str(run.vecnorm), venv)
         venv.training = True
-        model = PPO.load(run.model, env=venv, device="cpu")
+        model = MAPPO.load(run.model, env=venv, device="cpu")
     else:
         venv = VecNormalize(venv, norm_obs=NORM_OBS, norm_reward=tc.normalize_reward,
                             gamma=decision_gamma(exp, method))
         batch = pc.n_steps * venv.num_envs
         from mrsan.marl.policies import MAPPOPolicy
 
-        model = PPO(MAPPOPolicy, venv, learning_rate=pc.learning_rate, n_steps=pc.n_steps,
+        model = MAPPO(MAPPOPolicy, venv, learning_rate=learning_rate_schedule(pc), n_steps=pc.n_steps,
                     batch_size=math.ceil(batch / pc.minibatches), n_epochs=pc.n_epochs,
                     gamma=decision_gamma(exp, method), gae_lambda=pc.gae_lambda, clip_range=pc.clip_range,
                     ent_coef=pc.ent_coef, vf_coef=pc.vf_coef, max_grad_norm=pc.max_grad_norm,
                     normalize_advantage=pc.normalize_advantage, policy_kwargs=policy_kwargs(method),
-                    seed=tc.seed, device="cpu", verbose=0)
+                    seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
+                    separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
+                    num_humans=exp.env.num_humans)
     model.set_logger(configure(str(run.out / "sb3" / f"segment_{state.segments}"), ["csv", "tensorboard"]))
 
     info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}

@@ -1,8 +1,14 @@
 """Training configs: the ``model``, ``ppo`` and ``train`` sections of an experiment YAML.
 
-Defaults are the paper's MAPPO settings (SPEC §6): lr 5e-4 for actor and critic, 5 PPO
-epochs, one full-batch mini-batch per update, clip 0.2, entropy 0.01, output-layer gain
-0.01, γ 0.99, GAE λ 0.95, a budget of 1e7 environment steps.
+Two named PPO presets, both defined here and nowhere else (``ppo: {preset: NAME}``, then any
+key of the section overrides the preset):
+
+* ``default`` — the settings chosen with ``mrsan bench learn`` (README, "Interpretations"):
+  8 mini-batches per epoch, MAPPO's active masks for parked robots and separate
+  actor/critic gradient clipping; the rest as the paper.
+* ``paper`` — the paper's MAPPO settings (SPEC §6, §V-A) exactly: lr 5e-4 for actor and
+  critic, 5 PPO epochs, one full-batch mini-batch per update, clip 0.2, entropy 0.01,
+  output-layer gain 0.01, γ 0.99, GAE λ 0.95, SB3's joint gradient clipping, no masks.
 """
 
 from __future__ import annotations
@@ -27,14 +33,19 @@ class ModelConfig:
 
 @dataclass(frozen=True)
 class PPOConfig:
+    """The PPO/MAPPO update. Field defaults are the ``default`` preset."""
+
     learning_rate: float = 5e-4
-    n_steps: int = 32             # decisions per vec-env index per rollout (× 16 copies × N robots)
+    lr_schedule: Literal["constant", "linear"] = "constant"  # linear: to 0 at the budget's end
+    n_steps: int = 32             # decisions per vec-env index per rollout (× copies × N robots)
     n_epochs: int = 5
-    minibatches: int = 1          # the paper: one full-batch mini-batch per epoch
+    minibatches: int = 8          # mini-batches per epoch (the paper: 1, one full batch)
     clip_range: float = 0.2
     ent_coef: float = 0.01
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
+    separate_grad_clip: bool = True   # clip actor and critic gradient norms separately (MAPPO)
+    active_masks: bool = True         # parked robots' samples leave the policy/entropy terms
     gae_lambda: float = 0.95
     normalize_advantage: bool = True
     # per-decision discount: gamma ** decision_interval in macro mode (semi-MDP)
@@ -45,6 +56,26 @@ class PPOConfig:
             raise ConfigError(f"ppo.n_steps={self.n_steps} must be >= 2")
         if self.minibatches < 1:
             raise ConfigError(f"ppo.minibatches={self.minibatches} must be >= 1")
+        if self.n_epochs < 1:
+            raise ConfigError(f"ppo.n_epochs={self.n_epochs} must be >= 1")
+        if not self.learning_rate > 0:
+            raise ConfigError(f"ppo.learning_rate={self.learning_rate} must be > 0")
+
+
+#: Named presets: keys that differ from the dataclass defaults (which are ``default``).
+PPO_PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "paper": {"minibatches": 1, "separate_grad_clip": False, "active_masks": False, "lr_schedule": "constant"},
+}
+
+
+def ppo_config(section: dict[str, Any] | None, prefix: str = "ppo.") -> PPOConfig:
+    """Validate a ``ppo`` section: its ``preset`` (default ``default``) first, then its keys."""
+    data = dict(section or {})
+    preset = data.pop("preset", "default")
+    if preset not in PPO_PRESETS:
+        raise ConfigError(f"{prefix}preset={preset!r} is not known; choose one of {sorted(PPO_PRESETS)}")
+    return from_mapping(PPOConfig, PPO_PRESETS[preset] | data, prefix)
 
 
 @dataclass(frozen=True)
@@ -79,5 +110,5 @@ class LearnedMethod:
 
 def learned_method(exp: Experiment) -> LearnedMethod:
     return LearnedMethod(from_mapping(ModelConfig, exp.section("model"), "model."),
-                         from_mapping(PPOConfig, exp.section("ppo"), "ppo."),
+                         ppo_config(exp.section("ppo")),
                          from_mapping(TrainConfig, exp.section("train"), "train."))

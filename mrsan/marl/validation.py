@@ -25,13 +25,29 @@ def validation_seeds(cfg: EnvConfig, n: int) -> np.ndarray:
 
 
 def run_validation(predict: Predict, cfg: EnvConfig, seeds: np.ndarray) -> dict[str, float]:
-    """Success/collision/timeout rates and mean per-robot (undiscounted) return over ``seeds``."""
+    """Outcome rates and diagnostics over ``seeds`` (one episode each).
+
+    Joint outcomes (SPEC §7): ``success_rate``, ``collision_human_rate``,
+    ``collision_robot_rate``, ``timeout_rate``. Per robot: ``robot_goal_rate`` (robots at their
+    goal at the end), ``closest_goal_distance`` (closest approach to the goal, m, mean),
+    ``final_goal_distance`` (distance at the end, m, mean; 0 for robots that arrived),
+    ``discomfort_fraction`` (local steps within the discomfort distance of a human, over
+    navigating steps), ``mean_return`` (undiscounted decision rewards), ``mean_time_success``.
+    A collapse into hovering shows as timeouts with a small ``closest_goal_distance``.
+    """
     world, returns, _ = play_batch(cfg, seeds, predict)
     outcomes = np.array([episode_outcome(world.collision[e], bool(world.reached[e].all()))
                          for e in range(len(seeds))])
     success = outcomes == "success"
     rate = lambda o: float((outcomes == o).mean())  # noqa: E731
+    final = np.hypot(*(world.rgoal - world.rpos).transpose(2, 0, 1))
+    final = np.where(world.reached, 0.0, final)
+    navigating = np.where(world.reach_step >= 0, world.reach_step, world.t[:, None])
     return {"success_rate": rate("success"), "collision_human_rate": rate("collision_human"),
             "collision_robot_rate": rate("collision_robot"), "timeout_rate": rate("timeout"),
+            "robot_goal_rate": float(world.reached.mean()),
+            "closest_goal_distance": float(np.where(world.reached, 0.0, world.closest_goal_distance).mean()),
+            "final_goal_distance": float(final.mean()),
+            "discomfort_fraction": float(world.discomfort_steps.sum() / max(int(navigating.sum()), 1)),
             "mean_return": float(returns.mean()),
             "mean_time_success": float((world.t[success] * cfg.time_step).mean()) if success.any() else float("nan")}

@@ -1,7 +1,8 @@
 """Parameter-sharing vectorization: N robots × E env copies as one per-robot SB3 ``VecEnv``.
 
 ``TeamVecEnv`` is the SB3 side shared by both backends: VecEnv index = copy · N + robot,
-``seed()`` for ``PPO(seed=N)``, bool ``dones``, per-robot info dicts with
+``seed()`` for ``PPO(seed=N)``, an unbounded action Box (the env bounds waypoints by their
+norm, SB3 must not clip per axis), bool ``dones``, per-robot info dicts with
 ``TimeLimit.truncated`` on truncation and each robot's own ``terminal_observation``, and
 ``get_attr("render_mode")`` for VecMonitor/VecNormalize. Backends:
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 from typing import Any, Literal, Sequence
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from mrsan.env.config import EnvConfig
@@ -35,6 +37,22 @@ def derive_seed(seed: int, copy_index: int) -> int:
     return int(state % np.uint64(TRAIN_SEED_LIMIT))
 
 
+#: Bound of the action Box that SB3 sees (SB3 requires finite bounds).
+TRAINING_ACTION_BOUND = 1e6
+
+
+def unbounded_action_space(space: spaces.Box) -> spaces.Box:
+    """The env's action Box widened to ±1e6, as SB3 sees it.
+
+    SB3 clips Box actions per component to the space's bounds before the env sees them;
+    for a waypoint that the env then scales onto the disc by its norm, a per-axis clip bends
+    its direction (both components saturated make an exact diagonal). With bounds no Gaussian
+    policy reaches, SB3's clip is a no-op and the env's norm projection is the only bound
+    (SPEC §3).
+    """
+    return spaces.Box(-TRAINING_ACTION_BOUND, TRAINING_ACTION_BOUND, space.shape, dtype=np.float32)
+
+
 class TeamVecEnv(VecEnv):
     """SB3 VecEnv of ``num_copies`` teams of N robots (see module docstring)."""
 
@@ -48,7 +66,7 @@ class TeamVecEnv(VecEnv):
         agent = template.possible_agents[0]
         self.render_mode = None
         super().__init__(num_copies * cfg.num_robots, template.observation_space(agent),
-                         template.action_space(agent))
+                         unbounded_action_space(template.action_space(agent)))
         self._pending_seed: int | None = None
         self._actions: np.ndarray | None = None
 

@@ -1,0 +1,227 @@
+"""The learning benchmark: a fixed ladder of tasks, each trained from scratch and validated.
+
+``mrsan bench learn [--stages S1,S3] [--seeds K] [--method samarl] [--preset paper]
+[--set ppo.minibatches=4] [--label NAME]`` trains every (stage, seed) with ``mrsan train``'s
+own code and defaults, validates every ``eval_every`` env steps on the stage's fixed
+validation cases, and records per run: the curve (joint success and diagnostics vs env
+steps), env steps and wall seconds to first reach 50 % and 80 % validation success (None:
+not reached), the best and the final point, and env-steps/s. Results are merged into
+``results/bench/learn.json`` under their label (so an A/B of two settings sits side by side)
+and drawn in ``results/figures/learning_ladder.png``.
+
+Run folders live under ``runs/bench_learn/<label>/`` (not committed): an interrupted benchmark
+resumes every run from its checkpoint, and a finished run is read back, not retrained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from mrsan.run_info import provenance, write_json
+from mrsan.typed_config import ConfigError
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    description: str
+    env: dict
+    env_steps: int
+    eval_every: int
+
+
+#: The ladder (issue 7): from one robot in a light crowd to Table I's hardest columns.
+STAGES: dict[str, Stage] = {s.name: s for s in (
+    Stage("S1", "1 robot, 5 humans, 360°", {"fov_deg": 360, "num_humans": 5, "num_robots": 1}, 100_000, 10_000),
+    Stage("S2", "3 robots, 10 humans, 360°", {"fov_deg": 360, "num_humans": 10, "num_robots": 3}, 300_000, 25_000),
+    Stage("S3", "90°, 10 humans & 3 robots (Table I)", {"fov_deg": 90, "num_humans": 10, "num_robots": 3}, 500_000, 50_000),
+    Stage("S4", "90°, 10 humans & 5 robots (Table I)", {"fov_deg": 90, "num_humans": 10, "num_robots": 5}, 500_000, 50_000),
+)}
+
+METHODS = {
+    "samarl": {"extractor": "st_transformer", "centralized_critic": True},
+    "samarl-ppo": {"extractor": "st_transformer", "centralized_critic": False},
+    "samarl-srnn": {"extractor": "srnn", "centralized_critic": True},
+    "mlp": {"extractor": "mlp", "centralized_critic": True},
+}
+
+THRESHOLDS = (0.5, 0.8)
+
+
+def parse_set(items: list[str] | None) -> dict[str, dict]:
+    """``["ppo.minibatches=4", "model.log_std_init=-1"]`` -> ``{"ppo": {...}, "model": {...}}``."""
+    out: dict[str, dict] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        section, dot, field = key.partition(".")
+        if not sep or not dot or section not in ("ppo", "model", "train", "env"):
+            raise ConfigError(f"--set {item!r}: expected SECTION.KEY=VALUE with SECTION one of env, model, ppo, train")
+        out.setdefault(section, {})[field] = yaml.safe_load(value)
+    return out
+
+
+def stage_experiment(stage: Stage, method: str, seed: int, sections: dict[str, dict], env_steps: int | None,
+                     eval_every: int | None, eval_episodes: int) -> dict:
+    if method not in METHODS:
+        raise ConfigError(f"--method {method!r} is not known; choose one of {sorted(METHODS)}")
+    train = {"env_steps": int(env_steps or stage.env_steps), "eval_every_env_steps": int(eval_every or stage.eval_every),
+             "eval_episodes": eval_episodes, "progress_bar": False, "seed": seed}
+    return {"name": f"bench_{method}_{stage.name}_s{seed}", "method": method,
+            "env": dict(stage.env, **sections.get("env", {})),
+            "model": dict(METHODS[method], **sections.get("model", {})),
+            "ppo": dict(sections.get("ppo", {})),
+            "train": dict(train, **sections.get("train", {}))}
+
+
+def first_reach(curve: pd.DataFrame, threshold: float) -> dict | None:
+    hit = curve[curve["success_rate"] >= threshold]
+    if hit.empty:
+        return None
+    row = hit.iloc[0]
+    return {"env_steps": int(row["env_steps"]), "wall_s": float(row["wall_s"])}
+
+
+def summarize_run(run_dir: Path) -> dict:
+    """The benchmark record of one finished run folder."""
+    info = json.loads((run_dir / "run.json").read_text())
+    curve = pd.read_csv(run_dir / "curve.csv")
+    cols = [c for c in ("env_steps", "wall_s", "success_rate", "collision_human_rate", "collision_robot_rate",
+                        "timeout_rate", "robot_goal_rate", "closest_goal_distance", "final_goal_distance",
+                        "discomfort_fraction", "mean_return", "policy_std", "approx_kl") if c in curve]
+    best = curve.loc[curve["success_rate"].idxmax()]
+    final = curve.iloc[-1]
+    return {"env_steps": int(info["env_steps"]), "wall_s": float(info["wall_s"]),
+            "env_steps_per_s": float(info["env_steps_per_s"]),
+            "reach": {f"{int(t * 100)}": first_reach(curve, t) for t in THRESHOLDS},
+            "best": {"env_steps": int(best["env_steps"]), "success_rate": float(best["success_rate"])},
+            "final": {"env_steps": int(final["env_steps"]), "success_rate": float(final["success_rate"])},
+            "collapse_points": float(best["success_rate"] - final["success_rate"]),
+            "curve": curve[cols].astype(float).round(4).to_dict(orient="list")}
+
+
+def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, runs_root: Path, *,
+            env_steps: int | None, eval_every: int | None, eval_episodes: int) -> dict:
+    from mrsan.experiment import load_experiment
+    from mrsan.marl.train import resolved_config, train
+    from mrsan.marl.train_config import learned_method
+
+    data = stage_experiment(stage, method, seed, sections, env_steps, eval_every, eval_episodes)
+    run_dir = runs_root / label / f"{method}_{stage.name}_s{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg_path = run_dir / "experiment.yaml"
+    cfg_path.write_text(yaml.safe_dump(data, sort_keys=False))
+    exp = load_experiment(cfg_path)
+    info_path = run_dir / "run.json"
+    finished = info_path.exists() and json.loads(info_path.read_text()).get("finished")
+    if not (finished and json.loads(info_path.read_text()).get("env_steps", 0) >= data["train"]["env_steps"]):
+        train(exp, run_dir, progress_bar=False)
+    record = summarize_run(run_dir)
+    resolved = resolved_config(exp, learned_method(exp))
+    record.update(label=label, method=method, stage=stage.name, seed=seed,
+                  settings={k: resolved[k] for k in ("model", "ppo", "train")})
+    return record
+
+
+def merge_results(path: Path, records: list[dict]) -> dict:
+    """Add ``records`` to the JSON at ``path``, replacing runs with the same (label, method, stage, seed)."""
+    old = json.loads(path.read_text()) if path.exists() else {}
+    key = lambda r: (r["label"], r["method"], r["stage"], r["seed"])  # noqa: E731
+    runs = {key(r): r for r in old.get("runs", [])}
+    runs.update({key(r): r for r in records})
+    return {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
+            "git": provenance()["git"],
+            "stages": {s.name: {"description": s.description, "env": s.env, "env_steps": s.env_steps,
+                                "eval_every": s.eval_every} for s in STAGES.values()},
+            "thresholds": list(THRESHOLDS),
+            "runs": sorted(runs.values(), key=lambda r: (r["stage"], r["label"], r["method"], r["seed"]))}
+
+
+def plot_ladder(results: dict, path: Path) -> Path:
+    """Validation success vs env steps, one panel per stage, one colour per (label, method)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    stages = sorted({r["stage"] for r in results["runs"]})
+    fig, axes = plt.subplots(1, len(stages), figsize=(4.2 * len(stages), 3.4), squeeze=False)
+    groups = sorted({(r["label"], r["method"]) for r in results["runs"]})
+    colours = {g: plt.cm.tab10(i % 10) for i, g in enumerate(groups)}
+    for ax, stage in zip(axes[0], stages):
+        for group in groups:
+            runs = [r for r in results["runs"] if r["stage"] == stage and (r["label"], r["method"]) == group]
+            if not runs:
+                continue
+            for r in runs:
+                ax.plot(np.array(r["curve"]["env_steps"]) / 1e3, np.array(r["curve"]["success_rate"]) * 100,
+                        color=colours[group], alpha=0.35 if len(runs) > 1 else 1.0, lw=1)
+            if len(runs) > 1:
+                n = min(len(r["curve"]["env_steps"]) for r in runs)
+                mean = np.mean([np.array(r["curve"]["success_rate"][:n]) for r in runs], axis=0) * 100
+                ax.plot(np.array(runs[0]["curve"]["env_steps"][:n]) / 1e3, mean, color=colours[group], lw=2)
+            ax.plot([], [], color=colours[group], lw=2, label=f"{group[0]} / {group[1]} (n={len(runs)})")
+        desc = results["stages"].get(stage, {}).get("description", "")
+        ax.set_title(f"{stage}: {desc}", fontsize=9)
+        ax.set_xlabel("env steps (k)")
+        ax.set_ylim(-2, 102)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0][0].set_ylabel("validation joint success (%)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def format_table(records: list[dict]) -> str:
+    lines = [f"{'stage':5s} {'label':14s} {'method':12s} {'seed':>4s} {'best %':>7s} {'final %':>7s} "
+             f"{'to 50 %':>10s} {'to 80 %':>10s} {'env-steps/s':>11s}"]
+    for r in records:
+        reach = lambda t: "-" if r["reach"][t] is None else f"{r['reach'][t]['env_steps'] / 1e3:.0f}k"  # noqa: E731
+        lines.append(f"{r['stage']:5s} {r['label']:14s} {r['method']:12s} {r['seed']:4d} "
+                     f"{100 * r['best']['success_rate']:7.1f} {100 * r['final']['success_rate']:7.1f} "
+                     f"{reach('50'):>10s} {reach('80'):>10s} {r['env_steps_per_s']:11.0f}")
+    return "\n".join(lines)
+
+
+def run_learn_bench(args: argparse.Namespace) -> int:
+    names = [s.strip() for s in (args.stages or "S1,S2,S3,S4").split(",") if s.strip()]
+    unknown = [s for s in names if s not in STAGES]
+    if unknown:
+        raise ConfigError(f"--stages: unknown stage {unknown[0]!r}; choose from {', '.join(STAGES)}")
+    if args.seeds < 1:
+        raise ConfigError(f"--seeds={args.seeds} must be >= 1")
+    sections = parse_set(args.set)
+    if args.preset:
+        sections.setdefault("ppo", {})["preset"] = args.preset
+    label = args.label or (args.preset or "default")
+    runs_root = Path(args.runs or "runs/bench_learn")
+    records = []
+    for name in names:
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
+            record = run_one(STAGES[name], args.method, seed, label, sections, runs_root,
+                             env_steps=args.env_steps, eval_every=args.eval_every, eval_episodes=args.eval_episodes)
+            records.append(record)
+            print(format_table([record]).splitlines()[-1], flush=True)
+    out = Path(args.out or "results/bench/learn.json")
+    results = merge_results(out, records)
+    write_json(out, results)
+    figure = plot_ladder(results, Path(args.figure or "results/figures/learning_ladder.png"))
+    if args.json:
+        print(json.dumps({"runs": [{k: v for k, v in r.items() if k != "curve"} for r in records]}, indent=2))
+    else:
+        print(format_table(records))
+    print(f"wrote {out} and {figure}")
+    return 0

@@ -1,0 +1,143 @@
+"""MAPPO's update on top of SB3's PPO: active masks for parked robots, separate gradient clipping.
+
+``MAPPO`` is SB3's ``PPO`` with one method replaced, ``train()`` (the update on a filled
+rollout buffer). Two options make it differ from SB3's:
+
+* ``active_masks``: a robot that is parked at its goal has its action ignored by the env
+  (SPEC §5: it gets no reward of its own), so its samples carry no information about the
+  policy. Its samples are left out of the policy and entropy terms (MAPPO's "death
+  masking"); the value loss keeps them (a parked robot still receives the team bonus).
+  Whether a sample is active is read from the observation the action was taken in: the
+  robot's own at-goal flag in ``global`` (picked by its one-hot id), so no extra buffer is
+  needed.
+* ``separate_grad_clip``: the actor's and the critic's gradient norms are clipped to
+  ``max_grad_norm`` separately (MAPPO), so a large value gradient does not throttle the
+  actor's step (SB3 clips the joint norm).
+
+With both options off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
+statistics (approximate KL, policy std, clip fraction, …) are kept in ``last_update``
+for the training curve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch as th
+from stable_baselines3 import PPO
+from stable_baselines3.common.utils import explained_variance
+from torch.nn import functional as F
+
+from mrsan.models.obs_layout import GLOBAL_KEY, split_global
+
+
+def active_mask(global_obs: th.Tensor, num_robots: int, num_humans: int) -> th.Tensor:
+    """1.0 for a robot still navigating, 0.0 for one parked at its goal ([B] float)."""
+    robots, _humans, robot_id = split_global(global_obs, num_robots, num_humans)
+    at_goal = (robots[..., -1] * robot_id).sum(-1)
+    return (at_goal < 0.5).float()
+
+
+def _masked_mean(x: th.Tensor, mask: th.Tensor) -> th.Tensor:
+    return (x * mask).sum() / mask.sum().clamp(min=1.0)
+
+
+class MAPPO(PPO):
+    """SB3 PPO with MAPPO's active masks and separate actor/critic gradient clipping.
+
+    :param active_masks: leave parked robots' samples out of the policy and entropy terms
+    :param separate_grad_clip: clip the actor's and the critic's gradient norms separately
+    :param num_robots: N (to read the at-goal flags in ``global``)
+    :param num_humans: M (ditto)
+    All other arguments are SB3 ``PPO``'s.
+    """
+
+    def __init__(self, *args, active_masks: bool = False, separate_grad_clip: bool = False,
+                 num_robots: int = 1, num_humans: int = 0, **kwargs):
+        self.active_masks = bool(active_masks)
+        self.separate_grad_clip = bool(separate_grad_clip)
+        self.num_robots, self.num_humans = int(num_robots), int(num_humans)
+        self.last_update: dict[str, float] = {}
+        super().__init__(*args, **kwargs)
+
+    def train(self) -> None:
+        if not (self.active_masks or self.separate_grad_clip):
+            super().train()
+            self._remember_sb3_stats()
+            return
+        self._masked_train()
+
+    # ------------------------------------------------------------------------------
+    def _remember_sb3_stats(self) -> None:
+        values = self.logger.name_to_value
+        self.last_update = {k: float(values[f"train/{k}"]) for k in ("approx_kl", "clip_fraction", "std",
+                                                                      "explained_variance", "value_loss")
+                            if f"train/{k}" in values}
+        self.last_update["active_fraction"] = 1.0
+
+    def _masked_train(self) -> None:
+        """One PPO update (n_epochs passes over the buffer in mini-batches), CleanRL style."""
+        policy = self.policy
+        policy.set_training_mode(True)
+        self._update_learning_rate(policy.optimizer)
+        clip_range = self.clip_range(self._current_progress_remaining)
+        actor_params = policy.actor_parameters() if hasattr(policy, "actor_parameters") else None
+        critic_params = policy.critic_parameters() if hasattr(policy, "critic_parameters") else None
+        if self.separate_grad_clip and (actor_params is None or critic_params is None):
+            raise TypeError("separate_grad_clip needs a policy with actor_parameters() and critic_parameters()")
+
+        pg_losses, value_losses, entropy_losses, clip_fractions, approx_kls, actives = [], [], [], [], [], []
+        for _epoch in range(self.n_epochs):
+            for batch in self.rollout_buffer.get(self.batch_size):
+                actions = batch.actions
+                values, log_prob, entropy = policy.evaluate_actions(batch.observations, actions)
+                values = values.flatten()
+                if self.active_masks and GLOBAL_KEY in batch.observations:
+                    mask = active_mask(batch.observations[GLOBAL_KEY], self.num_robots, self.num_humans)
+                else:
+                    mask = th.ones_like(log_prob)
+                n_active = mask.sum().clamp(min=1.0)
+
+                # advantages normalized over the active samples only
+                adv = batch.advantages
+                if self.normalize_advantage and mask.sum() > 1:
+                    mean = _masked_mean(adv, mask)
+                    std = th.sqrt(_masked_mean((adv - mean) ** 2, mask) * n_active / (n_active - 1).clamp(min=1.0))
+                    adv = (adv - mean) / (std + 1e-8)
+
+                log_ratio = log_prob - batch.old_log_prob
+                ratio = th.exp(log_ratio)
+                surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
+                policy_loss = -_masked_mean(surrogate, mask)
+                entropy_loss = -_masked_mean(entropy if entropy is not None else -log_prob, mask)
+                value_loss = F.mse_loss(batch.returns, values)  # parked robots still get the team bonus
+
+                policy.optimizer.zero_grad()
+                (policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss).backward()
+                if self.separate_grad_clip:  # actor and critic share no parameter (MAPPOPolicy)
+                    th.nn.utils.clip_grad_norm_(actor_params, self.max_grad_norm)
+                    th.nn.utils.clip_grad_norm_(critic_params, self.max_grad_norm)
+                else:
+                    th.nn.utils.clip_grad_norm_(policy.parameters(), self.max_grad_norm)
+                policy.optimizer.step()
+
+                with th.no_grad():
+                    approx_kls.append(float(_masked_mean((ratio - 1) - log_ratio, mask)))
+                    clip_fractions.append(float(_masked_mean((th.abs(ratio - 1) > clip_range).float(), mask)))
+                pg_losses.append(float(policy_loss.detach()))
+                value_losses.append(float(value_loss.detach()))
+                entropy_losses.append(float(entropy_loss.detach()))
+                actives.append(float(mask.mean()))
+            self._n_updates += 1
+
+        stats = {"approx_kl": float(np.mean(approx_kls)), "clip_fraction": float(np.mean(clip_fractions)),
+                 "policy_gradient_loss": float(np.mean(pg_losses)), "value_loss": float(np.mean(value_losses)),
+                 "entropy_loss": float(np.mean(entropy_losses)), "active_fraction": float(np.mean(actives)),
+                 "explained_variance": float(explained_variance(self.rollout_buffer.values.flatten(),
+                                                                self.rollout_buffer.returns.flatten()))}
+        if hasattr(policy, "log_std"):
+            stats["std"] = float(th.exp(policy.log_std.detach()).mean())
+        for k, v in stats.items():
+            self.logger.record(f"train/{k}", v)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/clip_range", clip_range)
+        self.last_update = stats

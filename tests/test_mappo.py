@@ -1,0 +1,80 @@
+"""MAPPO's update: the paper preset is exactly SB3's PPO, masks read the at-goal flag, and the
+masked update equals SB3's when no robot is parked."""
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+
+from mrsan.env.config import make_env_config
+from mrsan.env.observations import global_dim
+from mrsan.marl.mappo import MAPPO, active_mask
+from mrsan.marl.policies import MAPPOPolicy
+from mrsan.marl.train_config import PPOConfig, ppo_config
+from mrsan.marl.vec import BatchedVecEnv
+from mrsan.models.mlp import MLPExtractor
+
+# The settings every learned method trained with before the learning benchmark existed.
+TODAYS_SETTINGS = dict(learning_rate=5e-4, lr_schedule="constant", n_steps=32, n_epochs=5, minibatches=1,
+                       clip_range=0.2, ent_coef=0.01, vf_coef=0.5, max_grad_norm=0.5, separate_grad_clip=False,
+                       active_masks=False, gae_lambda=0.95, normalize_advantage=True, semi_mdp_discount=True)
+
+
+def test_paper_preset_is_todays_settings():
+    assert ppo_config({"preset": "paper"}) == PPOConfig(**TODAYS_SETTINGS)
+    assert ppo_config({"preset": "paper", "minibatches": 4}).minibatches == 4
+    assert ppo_config({}) == PPOConfig()
+    assert ppo_config({}).minibatches == 8 and ppo_config({}).active_masks
+
+
+def test_active_mask_reads_the_robots_own_at_goal_flag():
+    n, m = 3, 2
+    g = np.zeros((n, global_dim(n, m)), dtype=np.float32)
+    for i in range(n):
+        g[i, n * 10 + m * 5 + i] = 1.0  # one-hot id of the robot this row belongs to
+        g[i, 1 * 10 + 9] = 1.0          # robot 1 is at its goal
+    np.testing.assert_array_equal(active_mask(torch.as_tensor(g), n, m).numpy(), [1.0, 0.0, 1.0])
+
+
+def _model(cls, seed=0, **kwargs):
+    cfg = make_env_config(num_robots=2, num_humans=3, fov_deg=360)
+    venv = BatchedVecEnv(cfg, 2)
+    venv.seed(seed)
+    return cls(MAPPOPolicy, venv, n_steps=16, batch_size=16, n_epochs=2, seed=seed, device="cpu",
+               policy_kwargs=dict(features_extractor_class=MLPExtractor,
+                                  features_extractor_kwargs=dict(net_arch=(32,))), **kwargs)
+
+
+def _trained(cls, steps=128, **kwargs):
+    """Build and train one model (torch's global RNG is seeded at construction, so build-then-train
+    each model in turn)."""
+    model = _model(cls, **kwargs)
+    model.learn(steps)
+    return model
+
+
+def _params(model):
+    return [p.detach().clone() for p in model.policy.parameters()]
+
+
+def test_paper_flags_run_sb3s_own_update():
+    a = _trained(PPO)
+    b = _trained(MAPPO, active_masks=False, separate_grad_clip=False, num_robots=2, num_humans=3)
+    for x, y in zip(_params(a), _params(b)):
+        torch.testing.assert_close(x, y, rtol=0, atol=0)
+    assert b.last_update["approx_kl"] >= 0
+
+
+def test_masked_update_equals_sb3_when_every_robot_is_active():
+    a = _trained(PPO)
+    b = _trained(MAPPO, active_masks=True, separate_grad_clip=False, num_robots=2, num_humans=3)
+    assert b.last_update["active_fraction"] == 1.0  # no robot reaches a goal in 64 decisions
+    for x, y in zip(_params(a), _params(b)):
+        torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
+
+
+def test_separate_clipping_changes_the_update():
+    a = _trained(MAPPO, 64, active_masks=True, separate_grad_clip=False, num_robots=2, num_humans=3,
+                 max_grad_norm=0.01)
+    b = _trained(MAPPO, 64, active_masks=True, separate_grad_clip=True, num_robots=2, num_humans=3,
+                 max_grad_norm=0.01)
+    assert any(not torch.equal(x, y) for x, y in zip(_params(a), _params(b)))
