@@ -1,6 +1,7 @@
 # SAMARL: ST-transformer actor, MAPPO with a centralized critic on `global`.
-# Table I column: FOV 360 deg, 10 humans & 5 robots. MAPPO defaults (SPEC §6) live in
-# mrsan/marl/train_config.py; only what differs from them is written here.
+# Table I column: FOV 360 deg, 10 humans & 5 robots. PPO settings: the `default`
+# preset of mrsan/marl/train_config.py (`ppo: {preset: paper}` gives the paper's exact
+# MAPPO settings); only what differs from them is written here.
 name: samarl_fov360_h10_r5
 method: samarl
 env:

@@ -23,7 +23,7 @@ def test_paper_preset_is_todays_settings():
     assert ppo_config({"preset": "paper"}) == PPOConfig(**TODAYS_SETTINGS)
     assert ppo_config({"preset": "paper", "minibatches": 4}).minibatches == 4
     assert ppo_config({}) == PPOConfig()
-    assert ppo_config({}).minibatches == 8 and ppo_config({}).active_masks
+    assert ppo_config({}).minibatches == 8 and ppo_config({}).active_masks and ppo_config({}).learning_rate == 2.5e-4
 
 
 def test_active_mask_reads_the_robots_own_at_goal_flag():

@@ -44,7 +44,8 @@ def test_budget_logs_and_run_folder(tmp_path):
     info = json.loads((out / "run.json").read_text())
     assert info["finished"] and info["segments"][0]["git"] and "command" in info["segments"][0]
     resolved = yaml.safe_load((out / "config.yaml").read_text())
-    assert resolved["ppo"]["learning_rate"] == 5e-4 and resolved["env"]["num_humans"] == 4
+    assert resolved["ppo"]["learning_rate"] == 2.5e-4 and resolved["env"]["num_humans"] == 4
+    assert resolved["ppo"]["minibatches"] == 8 and resolved["ppo"]["active_masks"] is True
     progress = pd.read_csv(out / "sb3" / "segment_1" / "progress.csv")
     assert {"time/env_steps", "time/agent_steps", "val/success_rate"} <= set(progress.columns)
     assert (out / "final" / "model.zip").exists() and (out / "final" / "vecnormalize.pkl").exists()

@@ -4,8 +4,9 @@ Two named PPO presets, both defined here and nowhere else (``ppo: {preset: NAME}
 key of the section overrides the preset):
 
 * ``default`` — the settings chosen with ``mrsan bench learn`` (README, "Interpretations"):
-  8 mini-batches per epoch, MAPPO's active masks for parked robots and separate
-  actor/critic gradient clipping; the rest as the paper.
+  8 mini-batches per epoch, lr 2.5e-4 and MAPPO's active masks for parked robots; the rest
+  as the paper (separate actor/critic gradient clipping is available, ``separate_grad_clip``,
+  and was worse on S1).
 * ``paper`` — the paper's MAPPO settings (SPEC §6, §V-A) exactly: lr 5e-4 for actor and
   critic, 5 PPO epochs, one full-batch mini-batch per update, clip 0.2, entropy 0.01,
   output-layer gain 0.01, γ 0.99, GAE λ 0.95, SB3's joint gradient clipping, no masks.
@@ -35,7 +36,7 @@ class ModelConfig:
 class PPOConfig:
     """The PPO/MAPPO update. Field defaults are the ``default`` preset."""
 
-    learning_rate: float = 5e-4
+    learning_rate: float = 2.5e-4     # actor and critic (the paper: 5e-4, with one mini-batch)
     lr_schedule: Literal["constant", "linear"] = "constant"  # linear: to 0 at the budget's end
     n_steps: int = 32             # decisions per vec-env index per rollout (× copies × N robots)
     n_epochs: int = 5
@@ -44,7 +45,7 @@ class PPOConfig:
     ent_coef: float = 0.01
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
-    separate_grad_clip: bool = True   # clip actor and critic gradient norms separately (MAPPO)
+    separate_grad_clip: bool = False  # clip actor and critic gradient norms separately (MAPPO)
     active_masks: bool = True         # parked robots' samples leave the policy/entropy terms
     gae_lambda: float = 0.95
     normalize_advantage: bool = True
@@ -65,7 +66,7 @@ class PPOConfig:
 #: Named presets: keys that differ from the dataclass defaults (which are ``default``).
 PPO_PRESETS: dict[str, dict[str, Any]] = {
     "default": {},
-    "paper": {"minibatches": 1, "separate_grad_clip": False, "active_masks": False, "lr_schedule": "constant"},
+    "paper": {"learning_rate": 5e-4, "minibatches": 1, "active_masks": False},
 }
 
 
