@@ -196,7 +196,37 @@ def format_table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def summary_markdown(results: dict) -> str:
+    """Per (stage, label, method): seeds, mean best and final validation success, collapse,
+    env steps to 50 % / 80 % (runs that reached it), env-steps/s — as a Markdown table."""
+    import numpy as np
+
+    rows = ["| stage | variant | method | seeds | best % (mean, per seed) | final % (mean) | to 50 % | to 80 % | env-steps/s |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    groups: dict[tuple, list[dict]] = {}
+    for r in results["runs"]:
+        groups.setdefault((r["stage"], r["label"], r["method"]), []).append(r)
+
+    def reach(runs, t):
+        hits = [r["reach"][t]["env_steps"] for r in runs if r["reach"][t] is not None]
+        return f"{np.mean(hits) / 1e3:.0f}k ({len(hits)}/{len(runs)})" if hits else f"not reached (0/{len(runs)})"
+
+    for (stage, label, method), runs in sorted(groups.items()):
+        best = [100 * r["best"]["success_rate"] for r in runs]
+        final = [100 * r["final"]["success_rate"] for r in runs]
+        rows.append(f"| {stage} | {label} | {method} | {len(runs)} | {np.mean(best):.1f} "
+                    f"({', '.join(f'{b:.0f}' for b in best)}) | {np.mean(final):.1f} | {reach(runs, '50')} | "
+                    f"{reach(runs, '80')} | {np.mean([r['env_steps_per_s'] for r in runs]):.0f} |")
+    return "\n".join(rows)
+
+
 def run_learn_bench(args: argparse.Namespace) -> int:
+    if getattr(args, "report", False):
+        path = Path(args.out or "results/bench/learn.json")
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no learning benchmark results yet; run `mrsan bench learn` first")
+        print(summary_markdown(json.loads(path.read_text())))
+        return 0
     names = [s.strip() for s in (args.stages or "S1,S2,S3,S4").split(",") if s.strip()]
     unknown = [s for s in names if s not in STAGES]
     if unknown:

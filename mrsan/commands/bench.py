@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=64, help="learn: validation cases")
     p.add_argument("--runs", help="learn: folder of the run folders (default runs/bench_learn)")
     p.add_argument("--figure", help="learn: figure path (default results/figures/learning_ladder.png)")
+    p.add_argument("--report", action="store_true",
+                   help="learn: print the seed-averaged summary of the results file as Markdown; train nothing")
 
 
 def _table(results: dict) -> str:
