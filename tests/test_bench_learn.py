@@ -60,3 +60,16 @@ def test_first_reach_reports_the_first_crossing():
     assert first_reach(curve, 0.5) == {"env_steps": 10, "wall_s": 1.0}
     assert first_reach(curve, 0.8) == {"env_steps": 30, "wall_s": 3.0}
     assert first_reach(curve, 0.95) is None
+
+
+def test_a_label_never_reads_back_a_run_of_other_settings(tmp_path):
+    import yaml
+
+    from mrsan.bench.learn_bench import STAGES, run_one
+
+    run_dir = tmp_path / "runs" / "default" / "samarl_S1_s0"
+    run_dir.mkdir(parents=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"env": {}, "model": {}, "ppo": {"minibatches": 1}, "train": {}}))
+    with pytest.raises(ConfigError, match="other env/model/ppo/train settings"):
+        run_one(STAGES["S1"], "samarl", 0, "default", {}, tmp_path / "runs", env_steps=1000, eval_every=None,
+                eval_episodes=4)

@@ -119,12 +119,19 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
     cfg_path = run_dir / "experiment.yaml"
     cfg_path.write_text(yaml.safe_dump(data, sort_keys=False))
     exp = load_experiment(cfg_path)
+    resolved = resolved_config(exp, learned_method(exp))
+    saved_path = run_dir / "config.yaml"
+    if saved_path.exists():
+        saved = yaml.safe_load(saved_path.read_text())
+        changed = [k for k in ("env", "model", "ppo", "train") if saved.get(k) != resolved[k]]
+        if changed:
+            raise ConfigError(f"{run_dir} holds a run with other {'/'.join(changed)} settings than label "
+                              f"{label!r} asks for now; pick another --label or delete that folder")
     info_path = run_dir / "run.json"
     finished = info_path.exists() and json.loads(info_path.read_text()).get("finished")
     if not (finished and json.loads(info_path.read_text()).get("env_steps", 0) >= data["train"]["env_steps"]):
         train(exp, run_dir, progress_bar=False)
     record = summarize_run(run_dir)
-    resolved = resolved_config(exp, learned_method(exp))
     record.update(label=label, method=method, stage=stage.name, seed=seed,
                   settings={k: resolved[k] for k in ("model", "ppo", "train")})
     return record
