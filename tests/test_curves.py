@@ -34,3 +34,14 @@ def test_figure_and_missing_curve_error(tmp_path):
     assert out.stat().st_size > 1000
     with pytest.raises(FileNotFoundError, match="curve.csv"):
         load_run(tmp_path / "nothing")
+
+
+def test_label_prefix_names_the_group(tmp_path):
+    from mrsan.eval.curves import load_run
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "curve.csv").write_text("env_steps,success_rate,collision_human_rate,collision_robot_rate,mean_return\n"
+                                   "0,0.0,1.0,0.0,-20\n100,0.5,0.5,0.0,-5\n")
+    assert load_run(f"paper preset={run}").name == "paper preset"
+    assert load_run(str(run)).name == "run"

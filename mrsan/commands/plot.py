@@ -90,7 +90,8 @@ def _curves(args: argparse.Namespace) -> int:
 
 def _add_curves(sub) -> None:
     p = sub.add_parser("curves", help="learning curves of training runs (paper Fig. 3)")
-    p.add_argument("runs", nargs="+", help="training run folders (same experiment name = seeds)")
+    p.add_argument("runs", nargs="+", help="training run folders (same experiment name = seeds); "
+                   "LABEL=DIR puts a run into the group LABEL")
     p.add_argument("--out", required=True, help="figure path (.png, .pdf, ...)")
     p.set_defaults(_plot=_curves)
 

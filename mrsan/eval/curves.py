@@ -38,6 +38,10 @@ class Run:
 
 
 def load_run(path: str | Path) -> Run:
+    """A run folder; ``LABEL=DIR`` names its group ``LABEL`` (default: the run's name)."""
+    label = None
+    if isinstance(path, str) and "=" in path and not Path(path).exists():
+        label, path = path.split("=", 1)
     path = Path(path)
     curve_file = path / "curve.csv"
     if not curve_file.is_file():
@@ -49,7 +53,7 @@ def load_run(path: str | Path) -> Run:
         raise ValueError(f"{curve_file} has no rows yet (no validation has run)")
     info = path / "run.json"
     name = json.loads(info.read_text()).get("name", path.name) if info.exists() else path.name
-    return Run(path, str(name), curve.sort_values("env_steps"))
+    return Run(path, str(label or name), curve.sort_values("env_steps"))
 
 
 def group_curves(runs: list[Run], metric: str, points: int = 100) -> dict[str, dict[str, np.ndarray]]:
