@@ -81,8 +81,40 @@ def test_resume_refuses_a_different_env(tmp_path):
     cfg = write_config(tmp_path, train={"env_steps": 300})
     train(load_experiment(cfg), tmp_path / "run")
     other = write_config(tmp_path, env={"num_humans": 6})
-    with pytest.raises(ConfigError, match="different env"):
+    with pytest.raises(ConfigError, match=r"other settings \(env differ\)"):
         train(load_experiment(other), tmp_path / "run")
+
+
+def test_resume_refuses_changed_ppo_or_seed_but_grows_the_budget(tmp_path):
+    cfg = write_config(tmp_path, train={"env_steps": 300})
+    out = train(load_experiment(cfg), tmp_path / "run")
+    (tmp_path / "other").mkdir()
+    other = write_config(tmp_path / "other", train={"env_steps": 300}, ppo={"n_epochs": 3})
+    with pytest.raises(ConfigError, match=r"ppo differ"):
+        train(load_experiment(other), out)
+    with pytest.raises(ConfigError, match=r"train.seed differ"):
+        train(load_experiment(cfg), out, seed=5)
+    train(load_experiment(cfg), out, env_steps=700)  # a larger budget continues the same run
+    assert json.loads((out / "checkpoints" / "last_state.json").read_text())["env_steps"] >= 700
+
+
+def test_a_finished_run_without_checkpoint_is_never_overwritten(tmp_path):
+    import shutil
+
+    cfg = write_config(tmp_path, train={"env_steps": 1000})
+    out = train(load_experiment(cfg), tmp_path / "run")
+    shutil.rmtree(out / "checkpoints")  # as shipped: config, curve, final policy, no optimizer state
+    before = (out / "curve.csv").read_text()
+    with pytest.raises(ConfigError, match="already holds a run"):
+        train(load_experiment(cfg), out)
+    assert (out / "curve.csv").read_text() == before
+
+
+def test_train_refuses_a_method_that_is_not_trained(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "mrsan.cli", "train", "configs/orca_fov90_h10_r3.yaml",
+                           "--out", str(tmp_path / "x")], capture_output=True, text=True)
+    assert done.returncode == 2 and "method 'orca' is not trained" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "x").exists()
 
 
 def test_bad_train_key_is_a_clear_error(tmp_path):

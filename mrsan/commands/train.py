@@ -10,6 +10,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mrsan.typed_config import ConfigError
+
+TRAINABLE = ("samarl", "samarl-ppo", "samarl-srnn", "cadrl")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", help="experiment YAML (configs/*.yaml)")
@@ -24,6 +28,9 @@ def run(args: argparse.Namespace) -> int:
 
     exp = load_experiment(args.config)
     out = Path(args.out or Path("runs") / exp.name)
+    if exp.method not in TRAINABLE and "model" not in exp.sections:
+        raise ConfigError(f"{args.config}: method {exp.method!r} is not trained; trainable methods are "
+                          f"{', '.join(TRAINABLE)} (or any config with a model section)")
     if exp.method == "cadrl":
         from baselines.cadrl_train import train as train_cadrl
 

@@ -103,6 +103,37 @@ class _Run:
         return self.model.exists() and self.state.exists()
 
 
+#: ``train`` keys that may change between segments of one run (the budget is extended by
+#: rerunning with a larger ``--env-steps``; the bar is cosmetic).
+RESUMABLE_TRAIN_CHANGES = ("env_steps", "progress_bar")
+
+
+def check_run_folder(run: _Run, resolved: dict, resuming: bool) -> None:
+    """Refuse to write into a folder that holds another run (never destroy a finished run).
+
+    A folder with a resumable checkpoint continues only with the same env, model, ppo and
+    train settings (the budget may grow); a folder with run files but no checkpoint is
+    refused outright.
+    """
+    if not resuming:
+        existing = [p.name for p in (run.curve, run.run_json, run.config, run.final) if p.exists()]
+        never_checkpointed = (not run.final.exists() and _curve_rows(run.curve) <= 1
+                              and not (run.run_json.exists() and json.loads(run.run_json.read_text()).get("finished")))
+        if existing and not never_checkpointed:  # a run killed before its first checkpoint holds nothing to keep
+            raise ConfigError(f"{run.out} already holds a run ({', '.join(existing)}) without a resumable "
+                              "checkpoint; choose another --out (nothing was changed)")
+        return
+    saved = yaml.safe_load(run.config.read_text()) if run.config.exists() else {}
+    changed = [f"{k}" for k in ("env", "model", "ppo") if saved.get(k) != resolved[k]]
+    saved_train = {k: v for k, v in (saved.get("train") or {}).items() if k not in RESUMABLE_TRAIN_CHANGES}
+    new_train = {k: v for k, v in resolved["train"].items() if k not in RESUMABLE_TRAIN_CHANGES}
+    changed += [f"train.{k}" for k in sorted(set(saved_train) | set(new_train))
+                if saved_train.get(k) != new_train.get(k)]
+    if changed:
+        raise ConfigError(f"{run.out} holds a run with other settings ({', '.join(changed)} differ); "
+                          "resume it with its own config (only --env-steps may grow) or choose another --out")
+
+
 def _save_checkpoint(run: _Run, model: MAPPO, venv: VecNormalize, state: TrainingState) -> None:
     run.ckpt.mkdir(parents=True, exist_ok=True)
     tmp_model = run.ckpt / ".last.tmp.zip"
@@ -130,12 +161,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     run.out.mkdir(parents=True, exist_ok=True)
     resolved = resolved_config(exp, method)
     resuming = run.has_checkpoint()
-    if resuming:
-        saved = yaml.safe_load(run.config.read_text())
-        for key in ("env", "model"):
-            if saved.get(key) != resolved[key]:
-                raise ConfigError(f"{run.out} holds a run with a different {key} section; "
-                                  "use another --out or the same config to resume")
+    check_run_folder(run, resolved, resuming)
     write_atomic(run.config, yaml.safe_dump(resolved, sort_keys=False))
     torch.set_num_threads(tc.torch_threads)
 
@@ -161,6 +187,8 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
                     seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
                     separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
                     num_humans=exp.env.num_humans)
+    if resuming:
+        print(f"resuming {run.out} from {state.env_steps:,} env steps (segment {state.segments})", flush=True)
     model.set_logger(configure(str(run.out / "sb3" / f"segment_{state.segments}"), ["csv", "tensorboard"]))
 
     info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
@@ -206,6 +234,10 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
                 wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))
     write_json(run.run_json, info)
     return run.out
+
+
+def _curve_rows(path: Path) -> int:
+    return max(len(path.read_text().strip().splitlines()) - 1, 0) if path.exists() else 0
 
 
 def curve_has(path: Path, env_steps: int) -> bool:
