@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 bench demo clean-cache
+.PHONY: install test table1 bench bench-learn study-s1 demo clean-cache
 
 install: $(STAMP)
 
@@ -26,6 +26,24 @@ table1: install
 
 bench: install
 	$(BIN)/mrsan bench env --json
+
+# The learning ladder with the default settings (S1..S4, one seed each; hours on 2 cores).
+bench-learn: install
+	$(BIN)/mrsan bench learn --stages S1,S2,S3,S4
+
+# The settings study behind the default PPO preset (README, "Interpretations"). Finished runs
+# under runs/bench_learn/ are read back, so this reruns only what is missing.
+L := $(BIN)/mrsan bench learn --stages S1
+study-s1: install
+	$(L) --seeds 3 --label default
+	$(L) --seeds 3 --label default --method samarl-srnn
+	$(L) --seeds 3 --label default --method samarl-ppo
+	$(L) --preset paper --label paper
+	$(L) --seeds 3 --label mb8-lr5e-4-nomask --set ppo.learning_rate=5e-4 --set ppo.active_masks=false
+	$(L) --seeds 3 --label mb8-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.separate_grad_clip=true
+	$(L) --label mb4-lr5e-4 --set ppo.learning_rate=5e-4 --set ppo.minibatches=4
+	$(L) --label mb16-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.minibatches=16 --set ppo.separate_grad_clip=true
+	$(BIN)/mrsan bench learn --report
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif

@@ -49,6 +49,8 @@ def test_results_of_several_labels_are_merged(tmp_path):
 def test_bad_set_and_stage_are_one_line_errors(tmp_path):
     with pytest.raises(ConfigError, match="SECTION.KEY=VALUE"):
         parse_set(["minibatches=4"])
+    assert parse_set(["ppo.learning_rate=5e-4", "ppo.minibatches=4", "model.extractor=srnn"]) == {
+        "ppo": {"learning_rate": 5e-4, "minibatches": 4}, "model": {"extractor": "srnn"}}
     done = _bench(tmp_path, "--stages", "S9")
     assert done.returncode != 0 and "unknown stage 'S9'" in done.stderr and "Traceback" not in done.stderr
 

@@ -64,8 +64,19 @@ def parse_set(items: list[str] | None) -> dict[str, dict]:
         section, dot, field = key.partition(".")
         if not sep or not dot or section not in ("ppo", "model", "train", "env"):
             raise ConfigError(f"--set {item!r}: expected SECTION.KEY=VALUE with SECTION one of env, model, ppo, train")
-        out.setdefault(section, {})[field] = yaml.safe_load(value)
+        out.setdefault(section, {})[field] = _scalar(value)
     return out
+
+
+def _scalar(text: str):
+    """YAML scalar, except that ``5e-4`` (a string to PyYAML, which wants ``5.0e-4``) is a float."""
+    value = yaml.safe_load(text)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def stage_experiment(stage: Stage, method: str, seed: int, sections: dict[str, dict], env_steps: int | None,
@@ -160,7 +171,7 @@ def plot_ladder(results: dict, path: Path) -> Path:
     import numpy as np
 
     stages = sorted({r["stage"] for r in results["runs"]})
-    fig, axes = plt.subplots(1, len(stages), figsize=(4.2 * len(stages), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(stages), figsize=(5.6 * len(stages), 5.2), squeeze=False)
     groups = sorted({(r["label"], r["method"]) for r in results["runs"]})
     colours = {g: plt.cm.tab10(i % 10) for i, g in enumerate(groups)}
     for ax, stage in zip(axes[0], stages):
@@ -181,8 +192,8 @@ def plot_ladder(results: dict, path: Path) -> Path:
         ax.set_xlabel("env steps (k)")
         ax.set_ylim(-2, 102)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left")
-    axes[0][0].set_ylabel("validation joint success (%)")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
+    axes[0][0].set_ylabel("validation joint success (%)\n(thin: one seed, thick: mean)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.png")
@@ -227,12 +238,23 @@ def summary_markdown(results: dict) -> str:
     return "\n".join(rows)
 
 
+def only_labels(results: dict, labels: str | None) -> dict:
+    """``results`` with the runs of the comma-separated ``labels`` only (all when None)."""
+    if not labels:
+        return results
+    keep = {x.strip() for x in labels.split(",") if x.strip()}
+    return dict(results, runs=[r for r in results["runs"] if r["label"] in keep])
+
+
 def run_learn_bench(args: argparse.Namespace) -> int:
     if getattr(args, "report", False):
         path = Path(args.out or "results/bench/learn.json")
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no learning benchmark results yet; run `mrsan bench learn` first")
-        print(summary_markdown(json.loads(path.read_text())))
+        results = only_labels(json.loads(path.read_text()), getattr(args, "only", None))
+        print(summary_markdown(results))
+        if args.figure:
+            print(f"wrote {plot_ladder(results, Path(args.figure))}")
         return 0
     names = [s.strip() for s in (args.stages or "S1,S2,S3,S4").split(",") if s.strip()]
     unknown = [s for s in names if s not in STAGES]

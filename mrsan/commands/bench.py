@@ -29,7 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", help="learn: folder of the run folders (default runs/bench_learn)")
     p.add_argument("--figure", help="learn: figure path (default results/figures/learning_ladder.png)")
     p.add_argument("--report", action="store_true",
-                   help="learn: print the seed-averaged summary of the results file as Markdown; train nothing")
+                   help="learn: print the seed-averaged summary of the results file as Markdown (and draw "
+                        "--figure if given); train nothing")
+    p.add_argument("--only", help="learn --report: comma-separated variant labels to include")
 
 
 def _table(results: dict) -> str:
