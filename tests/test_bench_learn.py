@@ -34,6 +34,7 @@ def test_tiny_learning_benchmark_writes_json_and_figure(tmp_path):
     mtime = (tmp_path / "runs" / "default" / "samarl_S1_s0" / "final" / "policy.zip").stat().st_mtime
     again = _bench(tmp_path, "--set", "ppo.n_steps=8", "--set", "train.num_copies=4", "--json")
     assert again.returncode == 0, again.stderr[-2000:]
+    assert json.loads(again.stdout)["runs"][0]["stage"] == "S1"  # --json: nothing but JSON on stdout
     assert (tmp_path / "runs" / "default" / "samarl_S1_s0" / "final" / "policy.zip").stat().st_mtime == mtime
 
 

@@ -298,3 +298,26 @@ def test_global_mlp_reads_only_global():
         g2[:, 0] += 1.0
         assert (ex(dict(obs, **{GLOBAL_KEY: g2})) - ref).abs().amax(-1).gt(0).all()
     assert ref.shape == (5, ex.features_dim)
+
+
+def test_global_critic_position_scale_scales_positions_only():
+    import numpy as np
+    import torch
+
+    from mrsan.env.config import make_env_config
+    from mrsan.env.parallel_env import CircleCrossingEnv
+    from mrsan.models.mlp import GlobalMLPExtractor
+    from mrsan.models.obs_layout import split_global
+
+    env = CircleCrossingEnv(make_env_config(num_robots=2, num_humans=3))
+    space = env.observation_space("robot_0")
+    ext = GlobalMLPExtractor(space, position_scale=0.2)
+    g = torch.arange(space["global"].shape[0], dtype=torch.float32)[None] + 1.0
+    robots, humans, rid = split_global(g * ext.input_scale, 2, 3)
+    raw_r, raw_h, raw_id = split_global(g, 2, 3)
+    np.testing.assert_allclose(robots[..., [0, 1, 5, 6]], 0.2 * raw_r[..., [0, 1, 5, 6]])
+    np.testing.assert_allclose(robots[..., [2, 3, 4, 7, 8, 9]], raw_r[..., [2, 3, 4, 7, 8, 9]])
+    np.testing.assert_allclose(humans[..., :2], 0.2 * raw_h[..., :2])
+    np.testing.assert_allclose(humans[..., 2:], raw_h[..., 2:])
+    np.testing.assert_allclose(rid, raw_id)
+    assert torch.equal(GlobalMLPExtractor(space).input_scale, torch.ones_like(g[0]))

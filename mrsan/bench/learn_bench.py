@@ -19,6 +19,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -266,6 +267,7 @@ def run_learn_bench(args: argparse.Namespace) -> int:
     if args.preset:
         sections.setdefault("ppo", {})["preset"] = args.preset
     label = args.label or (args.preset or "default")
+    status = sys.stderr if args.json else sys.stdout  # with --json, stdout carries only the JSON
     runs_root = Path(args.runs or "runs/bench_learn")
     records = []
     for name in names:
@@ -273,7 +275,7 @@ def run_learn_bench(args: argparse.Namespace) -> int:
             record = run_one(STAGES[name], args.method, seed, label, sections, runs_root,
                              env_steps=args.env_steps, eval_every=args.eval_every, eval_episodes=args.eval_episodes)
             records.append(record)
-            print(format_table([record]).splitlines()[-1], flush=True)
+            print(format_table([record]).splitlines()[-1], flush=True, file=status)
     out = Path(args.out or "results/bench/learn.json")
     results = merge_results(out, records)
     write_json(out, results)
@@ -282,5 +284,5 @@ def run_learn_bench(args: argparse.Namespace) -> int:
         print(json.dumps({"runs": [{k: v for k, v in r.items() if k != "curve"} for r in records]}, indent=2))
     else:
         print(format_table(records))
-    print(f"wrote {out} and {figure}")
+    print(f"wrote {out} and {figure}", file=status)
     return 0

@@ -16,6 +16,7 @@ from torch import nn
 
 from mrsan.models.obs_layout import (
     ENTITY_FEAT_DIM,
+    GLOBAL_HUMAN_DIM,
     GLOBAL_KEY,
     GLOBAL_ROBOT_DIM,
     HUMANS_KEY,
@@ -80,6 +81,9 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
     :param observation_space: Dict space with ``global`` (and ``humans`` to read M from),
         or pass ``num_robots``/``num_humans`` explicitly
     :param net_arch: hidden widths; the last one is ``features_dim``
+    :param position_scale: factor applied to every position (robots' and humans' x, y, the
+        robots' goals) before the MLP, e.g. ``1 / circle_radius`` so that a Tanh layer does
+        not start saturated on raw metres; 1.0 (default) reads raw world coordinates
     """
 
     def __init__(
@@ -89,6 +93,7 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
         activation_fn: type[nn.Module] = nn.Tanh,
         num_robots: int | None = None,
         num_humans: int | None = None,
+        position_scale: float = 1.0,
     ):
         net_arch = tuple(int(w) for w in net_arch)
         super().__init__(observation_space, net_arch[-1] if net_arch else 1)
@@ -103,9 +108,19 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
         self.robot_row = GLOBAL_ROBOT_DIM + 5
         self.input_dim = g + (self.num_robots + 1) * self.robot_row
         self.net = _mlp(self.input_dim, net_arch, activation_fn)
+        scale = torch.ones(g)
+        if position_scale != 1.0:
+            n, m = self.num_robots, self.num_humans
+            for i in range(n):
+                for col in (0, 1, 5, 6):  # px, py, gx, gy of robot i
+                    scale[i * GLOBAL_ROBOT_DIM + col] = position_scale
+            for j in range(m):
+                for col in (0, 1):  # px, py of human j
+                    scale[n * GLOBAL_ROBOT_DIM + j * GLOBAL_HUMAN_DIM + col] = position_scale
+        self.register_buffer("input_scale", scale, persistent=False)
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        gv = observations[GLOBAL_KEY].float()
+        gv = observations[GLOBAL_KEY].float() * self.input_scale
         robots, _humans, rid = split_global(gv, self.num_robots, self.num_humans)
         dg = robots[..., 5:7] - robots[..., 0:2]
         dist = torch.sqrt((dg * dg).sum(-1, keepdim=True) + 1e-8)
