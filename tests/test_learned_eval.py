@@ -39,3 +39,26 @@ def test_checkpoint_layout_mismatch_is_one_line(checkpoint):
         load_policy("samarl", checkpoint, make_env_config({"num_robots": 2}))
     with pytest.raises(FileNotFoundError, match="no policy checkpoint"):
         load_policy("samarl", "/nonexistent/run", make_env_config(ENV))
+
+
+def test_training_checkpoint_evaluates_like_the_exported_policy(checkpoint):
+    import numpy as np
+
+    from pathlib import Path
+
+    cfg = make_env_config(ENV)
+    last = Path(checkpoint).parent.parent / "checkpoints" / "last.zip"
+    exported, training = load_policy("samarl", checkpoint, cfg), load_policy("samarl", str(last), cfg)
+    seeds = list(range(2**31 - 60, 2**31 - 50))
+    a = evaluate("samarl", checkpoint, cfg, seeds, workers=1, progress=False)
+    b = evaluate("samarl", str(last), cfg, seeds, workers=1, progress=False)
+    pd.testing.assert_frame_equal(a, b)
+    assert np.isfinite(exported.meta["env_steps"]) and training.meta["env_steps"] == exported.meta["env_steps"]
+
+
+def test_truncated_checkpoint_is_named_as_such(checkpoint, tmp_path):
+    data = open(checkpoint, "rb").read()
+    bad = tmp_path / "policy.zip"
+    bad.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="corrupt or truncated checkpoint"):
+        load_policy("samarl", str(bad), make_env_config(ENV))
