@@ -43,6 +43,7 @@ study-s1: install
 	$(L) --seeds 3 --label mb8-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.separate_grad_clip=true
 	$(L) --label mb4-lr5e-4 --set ppo.learning_rate=5e-4 --set ppo.minibatches=4
 	$(L) --label mb16-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.minibatches=16 --set ppo.separate_grad_clip=true
+	$(L) --seeds 2 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}"
 	$(BIN)/mrsan bench learn --report
 
 demo: install
