@@ -140,8 +140,8 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
             raise ConfigError(f"{run_dir} holds a run with other {'/'.join(changed)} settings than label "
                               f"{label!r} asks for now; pick another --label or delete that folder")
     info_path = run_dir / "run.json"
-    finished = info_path.exists() and json.loads(info_path.read_text()).get("finished")
-    if not (finished and json.loads(info_path.read_text()).get("env_steps", 0) >= data["train"]["env_steps"]):
+    info = json.loads(info_path.read_text()) if info_path.exists() else {}
+    if not (info.get("finished") and info.get("env_steps", 0) >= data["train"]["env_steps"]):
         train(exp, run_dir, progress_bar=False)
     record = summarize_run(run_dir)
     record.update(label=label, method=method, stage=stage.name, seed=seed,

@@ -418,6 +418,10 @@ class BatchedWorld:
                    out=self.episode_min_human_distance)
 
     # ------------------------------------------------------------- accessors
+    def goal_distances(self) -> np.ndarray:
+        """[E, N]: each robot's centre distance to its goal now."""
+        return np.hypot(self.rgoal[..., 0] - self.rpos[..., 0], self.rgoal[..., 1] - self.rpos[..., 1])
+
     def robot_states(self, e: int = 0) -> np.ndarray:
         """[N, 9]: px, py, vx, vy, radius, gx, gy, v_pref, theta."""
         return np.concatenate([self.rpos[e], self.rvel[e], self.rrad[e][:, None], self.rgoal[e],
@@ -444,7 +448,7 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
     starts = world.rpos.copy()
     local = [k for k in world.obs if k != "global"]
     returns = np.zeros((E, N))
-    world.closest_goal_distance = np.hypot(*(world.rgoal - world.rpos).transpose(2, 0, 1))
+    world.closest_goal_distance = world.goal_distances()
     while True:
         live = ~(world.terminated | world.truncated)
         if not live.any():
@@ -453,5 +457,4 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
         actions = np.asarray(predict(obs), dtype=np.float64).reshape(E, N, world.action_dim)
         world.step(actions, live)
         returns[live] += world.rewards[live]
-        np.minimum(world.closest_goal_distance, np.hypot(*(world.rgoal - world.rpos).transpose(2, 0, 1)),
-                   out=world.closest_goal_distance)
+        np.minimum(world.closest_goal_distance, world.goal_distances(), out=world.closest_goal_distance)

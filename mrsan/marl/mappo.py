@@ -80,16 +80,13 @@ class MAPPO(PPO):
         policy.set_training_mode(True)
         self._update_learning_rate(policy.optimizer)
         clip_range = self.clip_range(self._current_progress_remaining)
-        actor_params = policy.actor_parameters() if hasattr(policy, "actor_parameters") else None
-        critic_params = policy.critic_parameters() if hasattr(policy, "critic_parameters") else None
-        if self.separate_grad_clip and (actor_params is None or critic_params is None):
-            raise TypeError("separate_grad_clip needs a policy with actor_parameters() and critic_parameters()")
+        if self.separate_grad_clip:  # MAPPOPolicy: actor and critic share no parameter
+            actor_params, critic_params = policy.actor_parameters(), policy.critic_parameters()
 
         pg_losses, value_losses, entropy_losses, clip_fractions, approx_kls, actives = [], [], [], [], [], []
         for _epoch in range(self.n_epochs):
             for batch in self.rollout_buffer.get(self.batch_size):
-                actions = batch.actions
-                values, log_prob, entropy = policy.evaluate_actions(batch.observations, actions)
+                values, log_prob, entropy = policy.evaluate_actions(batch.observations, batch.actions)
                 values = values.flatten()
                 if self.active_masks and GLOBAL_KEY in batch.observations:
                     mask = active_mask(batch.observations[GLOBAL_KEY], self.num_robots, self.num_humans)
@@ -113,7 +110,7 @@ class MAPPO(PPO):
 
                 policy.optimizer.zero_grad()
                 (policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss).backward()
-                if self.separate_grad_clip:  # actor and critic share no parameter (MAPPOPolicy)
+                if self.separate_grad_clip:
                     th.nn.utils.clip_grad_norm_(actor_params, self.max_grad_norm)
                     th.nn.utils.clip_grad_norm_(critic_params, self.max_grad_norm)
                 else:

@@ -40,8 +40,7 @@ def run_validation(predict: Predict, cfg: EnvConfig, seeds: np.ndarray) -> dict[
                          for e in range(len(seeds))])
     success = outcomes == "success"
     rate = lambda o: float((outcomes == o).mean())  # noqa: E731
-    final = np.hypot(*(world.rgoal - world.rpos).transpose(2, 0, 1))
-    final = np.where(world.reached, 0.0, final)
+    final = np.where(world.reached, 0.0, world.goal_distances())
     navigating = np.where(world.reach_step >= 0, world.reach_step, world.t[:, None])
     return {"success_rate": rate("success"), "collision_human_rate": rate("collision_human"),
             "collision_robot_rate": rate("collision_robot"), "timeout_rate": rate("timeout"),
