@@ -114,7 +114,7 @@ class CADRLConfig:
     def validate(self) -> None:
         def need(ok: bool, key: str, allowed: str) -> None:
             if not ok:
-                raise ConfigError(f"cadrl.{key}={getattr(self, key)!r} is not allowed; {allowed}")
+                raise ConfigError(f"{key}={getattr(self, key)!r} is not allowed; {allowed}")
 
         need(0.0 < self.gamma <= 1.0, "gamma", "must be in (0, 1]")
         need(len(self.mlp_dims) >= 1 and self.mlp_dims[-1] == 1 and min(self.mlp_dims) >= 1,

@@ -388,7 +388,7 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
         overrides["il_episodes"] = int(il_episodes)
     if seed is not None:
         overrides["seed"] = int(seed)
-    cfg = make_cadrl_config(exp.section("cadrl"), **overrides)
+    cfg = exp.parse("cadrl", lambda s: make_cadrl_config(s, **overrides))
     env_cfg = exp.env if exp.env.action_mode == "direct" else exp.env.replace(action_mode="direct")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, TypeVar
 
-from mrsan.env.config import EnvConfig, make_env_config
-from mrsan.typed_config import ConfigError, load_yaml
+from mrsan.env.config import EnvConfig
+from mrsan.typed_config import ConfigError, from_mapping, load_yaml, unknown_key_message
+
+T = TypeVar("T")
 
 TOP_LEVEL_KEYS = ("name", "method", "env", "eval", "train", "ppo", "model", "cadrl")
 
@@ -29,19 +31,25 @@ class Experiment:
     def section(self, key: str) -> dict[str, Any]:
         return dict(self.sections.get(key) or {})
 
+    def parse(self, key: str, parser: Callable[[dict[str, Any]], T]) -> T:
+        """Validate section ``key`` with ``parser``; its errors name this file first."""
+        try:
+            return parser(self.section(key))
+        except ConfigError as err:
+            raise ConfigError(f"{self.path}: {err}") from None
+
 
 def load_experiment(path: str | Path, env_overrides: dict[str, Any] | None = None) -> Experiment:
     raw = load_yaml(path)
-    unknown = sorted(set(raw) - set(TOP_LEVEL_KEYS))
+    unknown = sorted(set(raw) - set(TOP_LEVEL_KEYS), key=str)
     if unknown:
-        raise ConfigError(f"unknown top-level key {unknown[0]!r} in {str(path)!r}; "
-                          f"valid keys are: {', '.join(TOP_LEVEL_KEYS)}")
+        raise ConfigError(f"{path}: {unknown_key_message(unknown[0], TOP_LEVEL_KEYS)}")
     for key in TOP_LEVEL_KEYS[2:]:
         if raw.get(key) is not None and not isinstance(raw[key], dict):
-            raise ConfigError(f"section {key!r} in {str(path)!r} must be a mapping")
+            raise ConfigError(f"{path}: {key}: must be a mapping of keys, got {raw[key]!r}")
     try:
-        env = make_env_config(raw.get("env"), **(env_overrides or {}))
+        env = from_mapping(EnvConfig, dict(raw.get("env") or {}) | dict(env_overrides or {}), "env.")
     except ConfigError as err:
-        raise ConfigError(f"{path}: env.{err}") from None
+        raise ConfigError(f"{path}: {err}") from None
     sections = {k: dict(raw[k]) for k in TOP_LEVEL_KEYS[3:] if raw.get(k) is not None}
     return Experiment(str(path), str(raw.get("name", Path(path).stem)), raw.get("method"), env, sections)

@@ -9,6 +9,7 @@ bad key or value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import types
 import typing
@@ -26,6 +27,17 @@ class ConfigError(ValueError):
 
 def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
+
+
+def _yaml_number_hint(value: Any) -> str:
+    """PyYAML (YAML 1.1) reads ``1e-3`` as a string; say how to write it as a number."""
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return ""
+        return " (YAML reads it as a string: write a decimal point and a signed exponent, e.g. 1.0e-3)"
+    return ""
 
 
 def _coerce(value: Any, tp: Any, where: str) -> Any:
@@ -68,11 +80,11 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}={value!r} must be an integer")
+            raise ConfigError(f"{where}={value!r} must be an integer{_yaml_number_hint(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}={value!r} must be a number")
+            raise ConfigError(f"{where}={value!r} must be a number{_yaml_number_hint(value)}")
         if not math.isfinite(float(value)):
             raise ConfigError(f"{where}={value!r} must be finite")
         return float(value)
@@ -83,21 +95,34 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
+def unknown_key_message(key: Any, valid: typing.Iterable[str], where: str = "") -> str:
+    """``env.num_human: unknown key; did you mean num_humans?`` (or the list of valid keys)."""
+    valid = sorted(valid)
+    close = difflib.get_close_matches(str(key), valid, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]}?" if close else f"valid keys are: {', '.join(valid)}"
+    return f"{where}{key}: unknown key; {hint}"
+
+
 def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
-    """Validate ``data`` into dataclass ``cls``; unknown keys and bad types raise ConfigError."""
+    """Validate ``data`` into dataclass ``cls``; unknown keys and bad types raise ConfigError.
+
+    ``prefix`` (e.g. ``"ppo."``) names the section in every message, including those of the
+    dataclass's own ``validate()``, which name the bare key.
+    """
     data = dict(data or {})
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(set(data) - set(fields), key=str)
     if unknown:
-        raise ConfigError(
-            f"unknown config key '{prefix}{unknown[0]}'; valid keys are: {', '.join(sorted(fields))}"
-        )
+        raise ConfigError(unknown_key_message(unknown[0], fields, prefix))
     hints = typing.get_type_hints(cls)
     kwargs = {name: _coerce(value, hints[name], f"{prefix}{name}") for name, value in data.items()}
     obj = cls(**kwargs)
     validate = getattr(obj, "validate", None)
     if callable(validate):
-        validate()
+        try:
+            validate()
+        except ConfigError as err:
+            raise ConfigError(f"{prefix}{err}") from None
     return obj
 
 

@@ -8,11 +8,13 @@ from mrsan.env.world import BatchedWorld
 from mrsan.env.config import EnvConfig
 
 
-def test_unknown_config_key_names_key_and_valid_keys():
+def test_unknown_config_key_names_key_and_suggests_the_close_one():
     with pytest.raises(ValueError) as err:
         mrsan.make_env(num_robot=3)
     msg = str(err.value)
-    assert "'num_robot'" in msg and "num_robots" in msg and "\n" not in msg
+    assert msg == "num_robot: unknown key; did you mean num_robots?"
+    with pytest.raises(ValueError, match="unknown key; valid keys are: action_mode, "):
+        mrsan.make_env(zzzz=3)
 
 
 @pytest.mark.parametrize("key,value,fragment", [

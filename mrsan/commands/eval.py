@@ -44,9 +44,9 @@ class EvalSection:
 
     def validate(self) -> None:
         if self.episodes < 1:
-            raise ConfigError(f"eval.episodes={self.episodes} is not allowed; must be >= 1")
+            raise ConfigError(f"episodes={self.episodes} is not allowed; must be >= 1")
         if self.workers < 1:
-            raise ConfigError(f"eval.workers={self.workers} is not allowed; must be >= 1")
+            raise ConfigError(f"workers={self.workers} is not allowed; must be >= 1")
 
 
 # ------------------------------------------------------------------ shared helpers
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from mrsan.experiment import load_experiment
 
     exp = load_experiment(args.config)
-    section = from_mapping(EvalSection, exp.section("eval"), prefix="eval.")
+    section = exp.parse("eval", lambda s: from_mapping(EvalSection, s, prefix="eval."))
     method = args.method or exp.method
     if not method:
         raise ValueError(f"no method: pass --method or set method: in {args.config}")

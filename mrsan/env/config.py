@@ -11,6 +11,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal, Mapping
 
+import numpy as np
+
+from mrsan.sim.scenarios import sample_circle_crossing
 from mrsan.typed_config import ConfigError, from_mapping
 
 
@@ -80,6 +83,25 @@ class EnvConfig:
         need(self.orca_max_neighbors >= 0, "orca_max_neighbors", "must be >= 0")
         need(0 < self.gamma <= 1, "gamma", "must be in (0, 1]")
         need(self.discomfort_dist > 0, "discomfort_dist", "must be > 0")
+        need(self.circle_radius > 0, "circle_radius", "must be > 0")
+        need(self.spawn_noise >= 0, "spawn_noise", "must be >= 0")
+        need(self.spawn_clearance >= 0, "spawn_clearance", "must be >= 0")
+        need(self.time_limit / self.time_step <= 1e6, "time_limit", "must be at most 1e6 time steps")
+        self._check_placeable()
+
+    def _check_placeable(self) -> None:
+        """Every agent must fit on the start circle: try one placement (a fixed draw)."""
+        try:
+            sample_circle_crossing(np.random.default_rng(0), self.num_robots, self.num_humans,
+                                   circle_radius=self.circle_radius, noise=self.spawn_noise,
+                                   clearance=self.spawn_clearance, robot_radius=self.robot_radius,
+                                   human_radius=self.human_radius)
+        except ValueError:
+            raise ConfigError(
+                f"num_robots + num_humans={self.num_robots + self.num_humans} is not allowed: that many "
+                f"agents do not fit on a circle of radius {self.circle_radius} m (radii "
+                f"{self.robot_radius}/{self.human_radius} m, clearance {self.spawn_clearance} m); use "
+                "fewer agents or a larger circle_radius") from None
 
     # --- derived values (never stored twice) ---
     @property

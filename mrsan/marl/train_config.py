@@ -54,13 +54,13 @@ class PPOConfig:
 
     def validate(self) -> None:
         if self.n_steps < 2:
-            raise ConfigError(f"ppo.n_steps={self.n_steps} must be >= 2")
+            raise ConfigError(f"n_steps={self.n_steps} must be >= 2")
         if self.minibatches < 1:
-            raise ConfigError(f"ppo.minibatches={self.minibatches} must be >= 1")
+            raise ConfigError(f"minibatches={self.minibatches} must be >= 1")
         if self.n_epochs < 1:
-            raise ConfigError(f"ppo.n_epochs={self.n_epochs} must be >= 1")
+            raise ConfigError(f"n_epochs={self.n_epochs} must be >= 1")
         if not self.learning_rate > 0:
-            raise ConfigError(f"ppo.learning_rate={self.learning_rate} must be > 0")
+            raise ConfigError(f"learning_rate={self.learning_rate} must be > 0")
 
 
 #: Named presets: keys that differ from the dataclass defaults (which are ``default``).
@@ -97,9 +97,9 @@ class TrainConfig:
     def validate(self) -> None:
         for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):
             if getattr(self, key) < 1:
-                raise ConfigError(f"train.{key}={getattr(self, key)} must be >= 1")
+                raise ConfigError(f"{key}={getattr(self, key)} must be >= 1")
         if self.eval_episodes < 0:
-            raise ConfigError(f"train.eval_episodes={self.eval_episodes} must be >= 0")
+            raise ConfigError(f"eval_episodes={self.eval_episodes} must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,6 @@ class LearnedMethod:
 
 
 def learned_method(exp: Experiment) -> LearnedMethod:
-    return LearnedMethod(from_mapping(ModelConfig, exp.section("model"), "model."),
-                         ppo_config(exp.section("ppo")),
-                         from_mapping(TrainConfig, exp.section("train"), "train."))
+    return LearnedMethod(exp.parse("model", lambda s: from_mapping(ModelConfig, s, "model.")),
+                         exp.parse("ppo", ppo_config),
+                         exp.parse("train", lambda s: from_mapping(TrainConfig, s, "train.")))
