@@ -121,3 +121,16 @@ def test_bad_train_key_is_a_clear_error(tmp_path):
     cfg = write_config(tmp_path, train={"env_stepz": 10})
     with pytest.raises(ConfigError, match="train.env_stepz"):
         train(load_experiment(cfg), tmp_path / "run")
+
+
+@pytest.mark.parametrize("robots,humans,backend", [(3, 0, "supersuit"), (1, 0, "native"), (1, 3, "supersuit")])
+def test_robots_only_and_single_robot_worlds_train_and_validate(tmp_path, robots, humans, backend):
+    """Episodes end (time limit 5 s) several times inside the budget: no reshape of empty humans."""
+    cfg = write_config(tmp_path, env={"num_humans": humans, "num_robots": robots, "time_limit": 5.0},
+                       train={"vec_backend": backend, "env_steps": 800, "eval_every_env_steps": 400,
+                              "eval_episodes": 4})
+    out = train(load_experiment(cfg), tmp_path / "run")
+    curve = pd.read_csv(out / "curve.csv")
+    assert curve["env_steps"].iloc[-1] >= 800 and len(curve) >= 3
+    assert curve["collision_human_rate"].eq(0).all() if humans == 0 else True
+    assert curve[["success_rate", "timeout_rate"]].notna().all().all()

@@ -36,6 +36,7 @@ from stable_baselines3.common.distributions import (
 )
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
+from stable_baselines3.common.utils import is_vectorized_observation, obs_as_tensor
 from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
@@ -165,6 +166,24 @@ class MAPPOPolicy(ActorCriticPolicy):
         return data
 
     # --- parameter groups ---------------------------------------------------------
+
+    def obs_to_tensor(self, observation):
+        """SB3's conversion, also for a zero-size key (``humans`` in a robots-only world).
+
+        SB3 reshapes every key to ``(-1, *shape)``, which numpy cannot do for an empty array;
+        when a key is empty the batch size is read from a non-empty key and given explicitly.
+        """
+        if isinstance(observation, dict) and isinstance(self.observation_space, spaces.Dict):
+            shapes = {k: self.observation_space[k].shape for k in observation}
+            sized = [k for k in observation if np.prod(shapes[k]) > 0]
+            if sized and len(sized) < len(observation):
+                k0 = sized[0]
+                first = np.asarray(observation[k0])
+                vectorized = is_vectorized_observation(first, self.observation_space[k0])
+                batch = first.size // int(np.prod(shapes[k0]))
+                arrays = {k: np.asarray(v).reshape((batch, *shapes[k])) for k, v in observation.items()}
+                return obs_as_tensor(arrays, self.device), vectorized
+        return super().obs_to_tensor(observation)
 
     def actor_parameters(self) -> list[nn.Parameter]:
         """Every parameter the action distribution depends on."""
