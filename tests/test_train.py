@@ -134,3 +134,33 @@ def test_robots_only_and_single_robot_worlds_train_and_validate(tmp_path, robots
     assert curve["env_steps"].iloc[-1] >= 800 and len(curve) >= 3
     assert curve["collision_human_rate"].eq(0).all() if humans == 0 else True
     assert curve[["success_rate", "timeout_rate"]].notna().all().all()
+
+
+def test_nan_parameters_stop_training_and_keep_the_last_good_checkpoint(tmp_path, monkeypatch):
+    from mrsan.marl.mappo import MAPPO, TrainingDiverged
+
+    original, calls = MAPPO._masked_train, []
+
+    def poisoned(self):
+        original(self)
+        calls.append(1)
+        if len(calls) == 3:  # the third update goes bad
+            next(self.policy.parameters()).data.fill_(float("nan"))
+
+    monkeypatch.setattr(MAPPO, "_masked_train", poisoned)
+    cfg = write_config(tmp_path, train={"env_steps": 3000, "checkpoint_minutes": 1e-6})
+    with pytest.raises(TrainingDiverged, match=r"became NaN/inf in update 3; .*the last good checkpoint .*last.zip "
+                                                r"\([\d,]+ env steps\) is kept"):
+        train(load_experiment(cfg), tmp_path / "run")
+    model = MAPPO.load(tmp_path / "run" / "checkpoints" / "last.zip", device="cpu")
+    assert all(th_isfinite(p) for p in model.policy.parameters())
+    assert not json.loads((tmp_path / "run" / "run.json").read_text()).get("finished")
+    monkeypatch.setattr(MAPPO, "_masked_train", original)  # the same command resumes from it
+    out = train(load_experiment(cfg), tmp_path / "run")
+    assert json.loads((out / "run.json").read_text())["finished"]
+
+
+def th_isfinite(param) -> bool:
+    import torch
+
+    return bool(torch.isfinite(param).all())

@@ -37,6 +37,10 @@ def active_mask(global_obs: th.Tensor, num_robots: int, num_humans: int) -> th.T
     return (at_goal < 0.5).float()
 
 
+class TrainingDiverged(ValueError):
+    """A loss or a parameter became NaN/inf: the update that made it is not kept."""
+
+
 def _masked_mean(x: th.Tensor, mask: th.Tensor) -> th.Tensor:
     return (x * mask).sum() / mask.sum().clamp(min=1.0)
 
@@ -63,8 +67,17 @@ class MAPPO(PPO):
         if not (self.active_masks or self.separate_grad_clip):
             super().train()
             self._remember_sb3_stats()
-            return
-        self._masked_train()
+        else:
+            self._masked_train()
+        self._check_finite()
+
+    def _check_finite(self) -> None:
+        """Raise ``TrainingDiverged`` naming the first non-finite parameter (checked after every update)."""
+        for name, param in self.policy.named_parameters():
+            if not th.isfinite(param).all():
+                raise TrainingDiverged(f"training stopped: parameter {name} became NaN/inf in update "
+                                       f"{self._n_updates // max(self.n_epochs, 1)}; lower ppo.learning_rate "
+                                       "or check the reward for huge values")
 
     # ------------------------------------------------------------------------------
     def _remember_sb3_stats(self) -> None:
@@ -108,8 +121,14 @@ class MAPPO(PPO):
                 entropy_loss = -_masked_mean(entropy if entropy is not None else -log_prob, mask)
                 value_loss = F.mse_loss(batch.returns, values)  # parked robots still get the team bonus
 
+                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+                if not th.isfinite(loss):
+                    raise TrainingDiverged(f"training stopped: the loss became {float(loss)} in update "
+                                           f"{self._n_updates // max(self.n_epochs, 1) + 1} (policy "
+                                           f"{float(policy_loss):.3g}, value {float(value_loss):.3g}, entropy "
+                                           f"{float(entropy_loss):.3g}); lower ppo.learning_rate or check the reward")
                 policy.optimizer.zero_grad()
-                (policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss).backward()
+                loss.backward()
                 if self.separate_grad_clip:
                     th.nn.utils.clip_grad_norm_(actor_params, self.max_grad_norm)
                     th.nn.utils.clip_grad_norm_(critic_params, self.max_grad_norm)

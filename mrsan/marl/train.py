@@ -34,7 +34,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from mrsan.experiment import Experiment
 from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, TrainingState,
                                   ValidationCallback)
-from mrsan.marl.mappo import MAPPO
+from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.train_config import LearnedMethod, PPOConfig, learned_method
 from mrsan.marl.validation import validation_seeds
@@ -219,6 +219,10 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
         save()
         print(f"interrupted at {state.env_steps} env steps; checkpoint saved, rerun the same command to resume")
         raise
+    except TrainingDiverged as err:  # the diverged model is not saved: the last good checkpoint stays
+        kept = (f"the last good checkpoint {run.model} ({TrainingState.load(run.state).env_steps:,} env steps) "
+                "is kept" if run.has_checkpoint() else "no checkpoint had been written yet")
+        raise TrainingDiverged(f"{err}; {kept}") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
         venv.close()
