@@ -164,3 +164,18 @@ def th_isfinite(param) -> bool:
     import torch
 
     return bool(torch.isfinite(param).all())
+
+
+def _count(text: str) -> float:
+    return float(text[:-1]) * 1000 if text.endswith("k") else float(text)
+
+
+def test_one_progress_bar_in_env_steps_with_success_and_return(tmp_path, capsys):
+    cfg = write_config(tmp_path, train={"progress_bar": True, "env_steps": 1500})
+    train(load_experiment(cfg), tmp_path / "run")
+    renders = [r for r in capsys.readouterr().err.replace("\r", "\n").splitlines() if "env steps" in r]
+    counts = [tuple(_count(x) for x in r.split("|")[2].split()[0].split("/")) for r in renders]
+    assert counts[0] == (0, 1500)  # env steps (agent decisions would be 2x), from the start
+    assert all(a[0] <= b[0] for a, b in zip(counts, counts[1:]))  # one bar: it never restarts
+    assert counts[-1][0] == counts[-1][1] >= 1500
+    assert "100%" in renders[-1] and "success " in renders[-1] and "return " in renders[-1]

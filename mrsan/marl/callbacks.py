@@ -1,4 +1,4 @@
-"""SB3 callbacks of a training run: env-step accounting, validation curve, checkpoints.
+"""SB3 callbacks of a training run: env-step accounting, validation curve, checkpoints, progress bar.
 
 ``TrainingState`` is shared by the callbacks and saved with every checkpoint, so a resumed
 run continues its counters and its curve (``curve.csv``) without duplicate or lost rows.
@@ -11,12 +11,14 @@ from __future__ import annotations
 import csv
 import json
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from tqdm.auto import tqdm
 
 from mrsan.env.config import EnvConfig
 from mrsan.marl.validation import run_validation
@@ -40,6 +42,13 @@ class TrainingState:
     wall_s: float = 0.0          # training wall time summed over all segments
     segments: int = 0
     recent_outcomes: list[str] = field(default_factory=list)
+    recent_returns: list[float] = field(default_factory=list)  # per-robot mean, raw reward
+
+    def train_success_rate(self) -> float | None:
+        return float(np.mean([o == "success" for o in self.recent_outcomes])) if self.recent_outcomes else None
+
+    def train_return(self) -> float | None:
+        return float(np.mean(self.recent_returns)) if self.recent_returns else None
 
     def save(self, path: Path) -> None:
         write_json(path, asdict(self))
@@ -85,14 +94,20 @@ class EnvStepCallback(BaseCallback):
         self.num_copies = num_copies
         self.num_robots = num_robots
         self._t0 = time.perf_counter()
+        self._returns = np.zeros(num_copies)
 
     def _on_step(self) -> bool:
         infos = self.locals["infos"]
+        raw = getattr(self.training_env, "get_original_reward", None)
+        rewards = np.asarray(raw() if raw else self.locals["rewards"], float).reshape(self.num_copies, -1)
+        self._returns += rewards.mean(axis=1)
         for k in range(self.num_copies):
             info = infos[k * self.num_robots]
             self.state.env_steps += int(info.get("env_steps", 0))
             if "outcome" in info:
                 self.state.recent_outcomes = (self.state.recent_outcomes + [info["outcome"]])[-100:]
+                self.state.recent_returns = (self.state.recent_returns + [float(self._returns[k])])[-100:]
+                self._returns[k] = 0.0
         return True
 
     def _on_rollout_end(self) -> None:
@@ -103,8 +118,8 @@ class EnvStepCallback(BaseCallback):
         self.logger.record("time/agent_steps", self.state.env_steps * self.num_robots)
         self.logger.record("time/env_steps_per_s_total", self.state.env_steps / max(self.state.wall_s, 1e-9))
         if self.state.recent_outcomes:
-            self.logger.record("rollout/success_rate",
-                               float(np.mean([o == "success" for o in self.state.recent_outcomes])))
+            self.logger.record("rollout/success_rate", self.state.train_success_rate())
+            self.logger.record("rollout/robot_return", self.state.train_return())
 
     def _on_training_end(self) -> None:
         self.state.wall_s += time.perf_counter() - self._t0
@@ -126,10 +141,10 @@ class ValidationCallback(BaseCallback):
 
     def evaluate_now(self) -> dict:
         stats = run_validation(self._predict, self.cfg, self.seeds)
-        recent = self.state.recent_outcomes
+        train_success = self.state.train_success_rate()
         row = dict(stats, env_steps=self.state.env_steps, agent_steps=self.state.env_steps * self.num_robots,
                    updates=self.state.updates, wall_s=round(self.state.wall_s, 2),
-                   train_success_rate=float(np.mean([o == "success" for o in recent])) if recent else "")
+                   train_success_rate="" if train_success is None else train_success)
         update = getattr(self.model, "last_update", None) or {}
         row.update({col: round(update[key], 6) for key, col in UPDATE_FIELDS.items() if key in update})
         for k, v in stats.items():
@@ -162,3 +177,31 @@ class CheckpointCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class ProgressBarCallback(BaseCallback):
+    """One progress bar for a whole training command, in env steps (the unit of ``--env-steps``).
+
+    It starts at the resumed env step count, spans every ``learn()`` call of the command and
+    shows the training success rate and per-robot return of the last 100 episodes.
+    """
+
+    def __init__(self, state: TrainingState, total_env_steps: int, enabled: bool = True):
+        super().__init__()
+        self.state = state
+        self.bar = tqdm(total=total_env_steps, initial=state.env_steps, unit=" env steps", unit_scale=True,
+                        dynamic_ncols=True, disable=not enabled, file=sys.stderr)
+
+    def _on_step(self) -> bool:
+        if self.state.env_steps > self.bar.total:  # the last rollout overshoots the budget a little
+            self.bar.total = self.state.env_steps
+        self.bar.update(self.state.env_steps - self.bar.n)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        success, ret = self.state.train_success_rate(), self.state.train_return()
+        if success is not None:
+            self.bar.set_postfix_str(f"success {success:.0%}, return {ret:.1f}", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()

@@ -32,7 +32,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
 
 from mrsan.experiment import Experiment
-from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, TrainingState,
+from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, ProgressBarCallback, TrainingState,
                                   ValidationCallback)
 from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
@@ -201,16 +201,15 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
     step_cb = EnvStepCallback(state, tc.num_copies, exp.env.num_robots)
     val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots)
-    callbacks = CallbackList([step_cb, val_cb, CheckpointCallback(state, save, tc.checkpoint_minutes)])
+    bar = ProgressBarCallback(state, tc.env_steps, tc.progress_bar if progress_bar is None else progress_bar)
+    callbacks = CallbackList([step_cb, val_cb, CheckpointCallback(state, save, tc.checkpoint_minutes), bar])
 
-    show_bar = tc.progress_bar if progress_bar is None else progress_bar
     env_steps_per_rollout = pc.n_steps * tc.num_copies * exp.env.steps_per_decision
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         while state.env_steps < tc.env_steps:
             rollouts = max(1, math.ceil((tc.env_steps - state.env_steps) / env_steps_per_rollout))
-            model.learn(rollouts * pc.n_steps * venv.num_envs, callback=callbacks,
-                        reset_num_timesteps=False, progress_bar=show_bar)
+            model.learn(rollouts * pc.n_steps * venv.num_envs, callback=callbacks, reset_num_timesteps=False)
             state.updates = model._n_updates // max(pc.n_epochs, 1)
         if len(seeds) and (not curve_has(run.curve, state.env_steps)):
             val_cb.evaluate_now()
@@ -225,6 +224,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
         raise TrainingDiverged(f"{err}; {kept}") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
+        bar.close()
         venv.close()
     run.final.mkdir(exist_ok=True)
     shutil.copy2(run.model, run.final / "model.zip")
