@@ -321,3 +321,42 @@ def test_global_critic_position_scale_scales_positions_only():
     np.testing.assert_allclose(humans[..., 2:], raw_h[..., 2:])
     np.testing.assert_allclose(rid, raw_id)
     assert torch.equal(GlobalMLPExtractor(space).input_scale, torch.ones_like(g[0]))
+
+
+def test_disc_mean_bounds_the_norm_and_keeps_the_direction():
+    import torch
+
+    from mrsan.marl.policies import DiscMean
+
+    u = torch.tensor([[40.0, 12.0], [0.3, -0.4], [0.0, 0.0], [-1e-7, 1e-7]])
+    m = DiscMean()(u)
+    norms = torch.linalg.vector_norm(m, dim=-1)
+    assert (norms <= 1.0).all() and torch.isfinite(m).all()
+    cos = (m[:2] * u[:2]).sum(-1) / (norms[:2] * torch.linalg.vector_norm(u[:2], dim=-1))
+    assert torch.allclose(cos, torch.ones(2))  # direction unchanged
+    assert torch.allclose(norms[1], torch.tanh(torch.tensor(0.5)))
+
+
+def test_policy_with_disc_mean_saves_loads_and_exports_the_bounded_mean(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from mrsan.env.config import make_env_config
+    from mrsan.marl.policies import MAPPOPolicy
+    from mrsan.marl.vec import make_vec_env
+    from mrsan.models.mlp import MLPExtractor
+
+    venv = make_vec_env(make_env_config(num_robots=2, num_humans=2), num_copies=1, backend="native")
+    model = PPO(MAPPOPolicy, venv, n_steps=8, batch_size=8, device="cpu",
+                policy_kwargs=dict(features_extractor_class=MLPExtractor, action_mean="disc"))
+    with torch.no_grad():
+        model.policy.action_net[0].bias.fill_(30.0)  # a head that would put the mean far out
+    obs = venv.reset()
+    mean = model.policy.actor_mean({k: v for k, v in obs.items() if k != "global"})
+    assert torch.linalg.vector_norm(mean, dim=-1).max() <= 1.0 and mean.abs().max() > 0.5
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.policy.action_mean == "disc"
+    local = {k: torch.as_tensor(v) for k, v in obs.items() if k != "global"}
+    assert torch.allclose(loaded.policy.actor_module()(local), mean, atol=1e-6)
+    model.learn(16)  # the rollout/update path runs through the bounded mean

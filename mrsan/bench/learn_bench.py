@@ -123,7 +123,7 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
             env_steps: int | None, eval_every: int | None, eval_episodes: int) -> dict:
     from mrsan.experiment import load_experiment
     from mrsan.marl.train import resolved_config, train
-    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.train_config import learned_method, with_added_keys
 
     data = stage_experiment(stage, method, seed, sections, env_steps, eval_every, eval_episodes)
     run_dir = runs_root / label / f"{method}_{stage.name}_s{seed}"
@@ -134,7 +134,7 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
     resolved = resolved_config(exp, learned_method(exp))
     saved_path = run_dir / "config.yaml"
     if saved_path.exists():
-        saved = yaml.safe_load(saved_path.read_text())
+        saved = with_added_keys(yaml.safe_load(saved_path.read_text()))
         changed = [k for k in ("env", "model", "ppo", "train") if saved.get(k) != resolved[k]]
         if changed:
             raise ConfigError(f"{run_dir} holds a run with other {'/'.join(changed)} settings than label "

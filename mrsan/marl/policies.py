@@ -59,6 +59,25 @@ PAPER_PPO_KWARGS: dict[str, Any] = dict(
 ACTION_NET_GAIN = 0.01
 
 
+class DiscMean(nn.Module):
+    """The Gaussian's mean inside the unit disc, direction kept: u -> u·tanh(|u|)/|u|.
+
+    The env scales a sampled waypoint onto the disc by its norm (SPEC §3), so nothing bounds
+    the mean's norm; PPO lets it drift outward, and the spread of *directions* shrinks as
+    std/|mean| (a mean norm of 4 with std 0.6 explores ±9°). Bounding the mean keeps the
+    exploration in direction alive. Only the mean is transformed, so the action's log-prob
+    stays the plain Gaussian one (no change of variables).
+    """
+
+    def forward(self, u: torch.Tensor) -> torch.Tensor:
+        norm = torch.linalg.vector_norm(u, dim=-1, keepdim=True)
+        return u * (torch.tanh(norm) / norm.clamp_min(1e-6))
+
+
+#: ``action_mean`` choices: the action head's output as the mean, or bounded by ``DiscMean``.
+ACTION_MEANS = ("linear", "disc")
+
+
 class MAPPOPolicy(ActorCriticPolicy):
     """Actor on the local observation, critic on ``global`` (or local, see ``centralized_critic``).
 
@@ -70,6 +89,8 @@ class MAPPOPolicy(ActorCriticPolicy):
         ``features_extractor_kwargs``.
     :param centralized_critic: True: MAPPO / CTDE (critic reads ``global``); False: the
         SAMARL-PPO row (critic = a separate copy of the actor's extractor class).
+    :param action_mean: ``linear`` (SB3's: the action head's output is the mean) or ``disc``
+        (the mean is bounded to the unit disc, see ``DiscMean``).
 
     ``share_features_extractor`` must stay False (actor and critic never share parameters).
     """
@@ -96,6 +117,7 @@ class MAPPOPolicy(ActorCriticPolicy):
         critic_extractor_class: type[BaseFeaturesExtractor] | None = None,
         critic_extractor_kwargs: dict[str, Any] | None = None,
         centralized_critic: bool = True,
+        action_mean: str = "linear",
     ):
         if share_features_extractor:
             raise ValueError("MAPPOPolicy never shares the features extractor between actor and critic")
@@ -103,6 +125,9 @@ class MAPPOPolicy(ActorCriticPolicy):
         self.critic_extractor_class = critic_extractor_class
         self.critic_extractor_kwargs = critic_extractor_kwargs
         self.centralized_critic = bool(centralized_critic)
+        if action_mean not in ACTION_MEANS:
+            raise ValueError(f"action_mean={action_mean!r} is not allowed; choose one of {list(ACTION_MEANS)}")
+        self.action_mean = action_mean
         super().__init__(
             observation_space,
             action_space,
@@ -153,6 +178,8 @@ class MAPPOPolicy(ActorCriticPolicy):
         # before the heads, the orthogonal init and the optimizer are built
         self.vf_features_extractor = self.make_critic_extractor()
         super()._build(lr_schedule)
+        if self.action_mean == "disc":  # same Linear (already initialised, in the optimizer), bounded
+            self.action_net = nn.Sequential(self.action_net, DiscMean())
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -161,11 +188,12 @@ class MAPPOPolicy(ActorCriticPolicy):
                 critic_extractor_class=self.critic_extractor_class,
                 critic_extractor_kwargs=self.critic_extractor_kwargs,
                 centralized_critic=self.centralized_critic,
+                action_mean=self.action_mean,
             )
         )
         return data
 
-    # --- parameter groups ---------------------------------------------------------
+    # --- observations -------------------------------------------------------------
 
     def obs_to_tensor(self, observation):
         """SB3's conversion, also for a zero-size key (``humans`` in a robots-only world).
@@ -184,6 +212,8 @@ class MAPPOPolicy(ActorCriticPolicy):
                 arrays = {k: np.asarray(v).reshape((batch, *shapes[k])) for k, v in observation.items()}
                 return obs_as_tensor(arrays, self.device), vectorized
         return super().obs_to_tensor(observation)
+
+    # --- parameter groups ---------------------------------------------------------
 
     def actor_parameters(self) -> list[nn.Parameter]:
         """Every parameter the action distribution depends on."""
@@ -286,4 +316,4 @@ class ActorModule(nn.Module):
         return (out > 0).to(out.dtype)  # Bernoulli: mode of sigmoid(logits)
 
 
-__all__ = ["MAPPOPolicy", "ActorModule", "PAPER_PPO_KWARGS", "ACTION_NET_GAIN"]
+__all__ = ["MAPPOPolicy", "ActorModule", "DiscMean", "ACTION_MEANS", "PAPER_PPO_KWARGS", "ACTION_NET_GAIN"]

@@ -36,7 +36,7 @@ from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallba
                                   ValidationCallback)
 from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
-from mrsan.marl.train_config import LearnedMethod, PPOConfig, learned_method
+from mrsan.marl.train_config import LearnedMethod, PPOConfig, learned_method, with_added_keys
 from mrsan.marl.validation import validation_seeds
 from mrsan.marl.vec import make_vec_env
 from mrsan.run_info import provenance, write_atomic, write_json
@@ -57,6 +57,7 @@ def policy_kwargs(method: LearnedMethod) -> dict:
                   centralized_critic=m.centralized_critic,
                   net_arch=dict(pi=list(m.pi_layers), vf=list(m.vf_layers)),
                   log_std_init=m.log_std_init,
+                  action_mean=m.action_mean,
                   # one multi-tensor Adam step instead of a Python loop over ~100 small tensors
                   optimizer_kwargs=dict(foreach=True))
     if m.critic_kwargs:
@@ -123,7 +124,7 @@ def check_run_folder(run: _Run, resolved: dict, resuming: bool) -> None:
             raise ConfigError(f"{run.out} already holds a run ({', '.join(existing)}) without a resumable "
                               "checkpoint; choose another --out (nothing was changed)")
         return
-    saved = yaml.safe_load(run.config.read_text()) if run.config.exists() else {}
+    saved = with_added_keys(yaml.safe_load(run.config.read_text())) if run.config.exists() else {}
     changed = [f"{k}" for k in ("env", "model", "ppo") if saved.get(k) != resolved[k]]
     saved_train = {k: v for k, v in (saved.get("train") or {}).items() if k not in RESUMABLE_TRAIN_CHANGES}
     new_train = {k: v for k, v in resolved["train"].items() if k not in RESUMABLE_TRAIN_CHANGES}

@@ -30,6 +30,8 @@ class ModelConfig:
     pi_layers: tuple[int, ...] = (64,)
     vf_layers: tuple[int, ...] = (64,)
     log_std_init: float = -0.5
+    # the Gaussian mean of the waypoint: "linear" (SB3) or "disc" (bounded, direction kept)
+    action_mean: Literal["linear", "disc"] = "linear"
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,20 @@ class TrainConfig:
                 raise ConfigError(f"{key}={getattr(self, key)} must be >= 1")
         if self.eval_episodes < 0:
             raise ConfigError(f"eval_episodes={self.eval_episodes} must be >= 0")
+
+
+#: Keys added after run folders were first written, with the value such a run used: a saved
+#: ``config.yaml`` without the key is read with it (so resuming or reading back old runs works).
+ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}}
+
+
+def with_added_keys(saved: dict[str, Any]) -> dict[str, Any]:
+    """A saved resolved config, completed with ``ADDED_KEYS`` where it predates them."""
+    out = dict(saved)
+    for section, keys in ADDED_KEYS.items():
+        if isinstance(out.get(section), dict):
+            out[section] = keys | out[section]
+    return out
 
 
 @dataclass(frozen=True)
