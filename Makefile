@@ -25,15 +25,15 @@ table1: install
 	$(BIN)/mrsan table1
 
 bench: install
-	$(BIN)/mrsan bench env --json
+	$(BIN)/mrsan bench env --json --out
 
 # The learning ladder with the default settings (S1..S4, one seed each; hours on 2 cores).
 bench-learn: install
-	$(BIN)/mrsan bench learn --stages S1,S2,S3,S4
+	$(BIN)/mrsan bench learn --stages S1,S2,S3,S4 --out
 
 # The settings study behind the default PPO preset (README, "Interpretations"). Finished runs
 # under runs/bench_learn/ are read back, so this reruns only what is missing.
-L := $(BIN)/mrsan bench learn --stages S1
+L := $(BIN)/mrsan bench learn --stages S1 --out
 study-s1: install
 	$(L) --seeds 3 --label default
 	$(L) --seeds 3 --label default --method samarl-srnn

@@ -149,9 +149,9 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
     return record
 
 
-def merge_results(path: Path, records: list[dict]) -> dict:
-    """Add ``records`` to the JSON at ``path``, replacing runs with the same (label, method, stage, seed)."""
-    old = json.loads(path.read_text()) if path.exists() else {}
+def merge_results(path: Path | None, records: list[dict]) -> dict:
+    """Add ``records`` to the JSON at ``path`` (if any), replacing runs with the same (label, method, stage, seed)."""
+    old = json.loads(path.read_text()) if path and path.exists() else {}
     key = lambda r: (r["label"], r["method"], r["stage"], r["seed"])  # noqa: E731
     runs = {key(r): r for r in old.get("runs", [])}
     runs.update({key(r): r for r in records})
@@ -248,8 +248,10 @@ def only_labels(results: dict, labels: str | None) -> dict:
 
 
 def run_learn_bench(args: argparse.Namespace) -> int:
-    if getattr(args, "report", False):
-        path = Path(args.out or "results/bench/learn.json")
+    if getattr(args, "report", False):  # reads the results file: --out PATH, else the repository's
+        from mrsan.commands.bench import DEFAULT_OUT, resolve_out
+
+        path = resolve_out(args.out or DEFAULT_OUT, "learn")
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no learning benchmark results yet; run `mrsan bench learn` first")
         results = only_labels(json.loads(path.read_text()), getattr(args, "only", None))
@@ -276,13 +278,14 @@ def run_learn_bench(args: argparse.Namespace) -> int:
                              env_steps=args.env_steps, eval_every=args.eval_every, eval_episodes=args.eval_episodes)
             records.append(record)
             print(format_table([record]).splitlines()[-1], flush=True, file=status)
-    out = Path(args.out or "results/bench/learn.json")
+    out = Path(args.out) if args.out else None
     results = merge_results(out, records)
-    write_json(out, results)
-    figure = plot_ladder(results, Path(args.figure or "results/figures/learning_ladder.png"))
     if args.json:
         print(json.dumps({"runs": [{k: v for k, v in r.items() if k != "curve"} for r in records]}, indent=2))
     else:
         print(format_table(records))
-    print(f"wrote {out} and {figure}", file=status)
+    if out:
+        print(f"wrote {write_json(out, results)}", file=status)
+    if args.figure:
+        print(f"wrote {plot_ladder(results, Path(args.figure))}", file=status)
     return 0

@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import tempfile
 from pathlib import Path
 
@@ -41,6 +42,7 @@ def run_train_bench(args: argparse.Namespace) -> int:
     env_steps = int(getattr(args, "env_steps", None) or 20_000)
     backends = [b for b in (getattr(args, "backends", None) or "supersuit,native").split(",") if b]
     threads = int(getattr(args, "threads", None) or 1)
+    status = sys.stderr if getattr(args, "json", False) else sys.stdout  # --json: stdout is JSON only
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
                "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
@@ -57,12 +59,12 @@ def run_train_bench(args: argparse.Namespace) -> int:
                                         "env_steps_per_s": info["env_steps_per_s"],
                                         "agent_steps_per_s": info["env_steps_per_s"] * 3})
                 print(f"{backend:9s} {extractor:15s} {info['env_steps_per_s']:8.0f} env-steps/s "
-                      f"({info['wall_s']:.1f} s)", flush=True)
+                      f"({info['wall_s']:.1f} s)", flush=True, file=status)
             for r in results["runs"]:
                 if r["backend"] == backend:
                     r["ratio_to_mlp"] = r["env_steps_per_s"] / rates["mlp"]
-    path = write_json(getattr(args, "out", None) or "results/bench/train.json", results)
     if getattr(args, "json", False):
         print(json.dumps(results, indent=2))
-    print(f"wrote {path}")
+    if getattr(args, "out", None):
+        print(f"wrote {write_json(args.out, results)}", file=status)
     return 0

@@ -1,9 +1,33 @@
-"""``mrsan bench env|train|learn``: throughput and learning benchmarks, written to results/bench/<name>.json."""
+"""``mrsan bench env|train|learn``: throughput and learning benchmarks.
+
+Results go to stdout (``--json``: JSON only, status lines on stderr). A file is written only
+when asked: ``--out`` alone writes the repository's ``results/bench/<what>.json`` (found from
+the package, not the current directory), ``--out PATH`` writes PATH.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
+from pathlib import Path
+
+import mrsan
+
+#: ``--out`` given without a path
+DEFAULT_OUT = "<repository results/bench>"
+
+
+def repository_root() -> Path:
+    """The checkout this package runs from (an editable install), else the current directory."""
+    root = Path(mrsan.__file__).resolve().parents[1]
+    return root if (root / "pyproject.toml").is_file() and (root / "results").is_dir() else Path.cwd()
+
+
+def resolve_out(out: str | None, what: str) -> Path | None:
+    if out is None:
+        return None
+    return repository_root() / "results" / "bench" / f"{what}.json" if out == DEFAULT_OUT else Path(out)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -12,7 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "learn: the learning ladder (validation success vs env steps)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--seconds", type=float, default=3.0, help="measuring time per case (env)")
-    p.add_argument("--out", help="output file (default results/bench/<what>.json)")
+    p.add_argument("--out", nargs="?", const=DEFAULT_OUT,
+                   help="write the results: --out alone writes the repository's results/bench/<what>.json, "
+                        "--out PATH writes PATH (default: write nothing)")
     p.add_argument("--env-steps", type=int, help="budget per run (train: default 20000; learn: the stage's)")
     p.add_argument("--backends", default="supersuit,native", help="vec backends to measure (train)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (train)")
@@ -27,7 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-every", type=int, help="learn: validation interval in env steps (default: the stage's)")
     p.add_argument("--eval-episodes", type=int, default=64, help="learn: validation cases")
     p.add_argument("--runs", help="learn: folder of the run folders (default runs/bench_learn)")
-    p.add_argument("--figure", help="learn: figure path (default results/figures/learning_ladder.png)")
+    p.add_argument("--figure", help="learn: figure path (default with --out alone: the repository's "
+                                    "results/figures/learning_ladder.png; else none)")
     p.add_argument("--report", action="store_true",
                    help="learn: print the seed-averaged summary of the results file as Markdown (and draw "
                         "--figure if given); train nothing")
@@ -53,14 +80,18 @@ def _table(results: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.what == "learn" and args.out == DEFAULT_OUT and not args.figure:
+        args.figure = str(repository_root() / "results" / "figures" / "learning_ladder.png")
+    if not (args.what == "learn" and args.report):
+        args.out = resolve_out(args.out, args.what)
     if args.what == "env":
         from mrsan.bench.env_bench import run_env_bench
         from mrsan.run_info import write_json
 
         results = run_env_bench(args.seconds)
-        path = write_json(args.out or "results/bench/env.json", results)
         print(json.dumps(results, indent=2) if args.json else _table(results))
-        print(f"wrote {path}")
+        if args.out:
+            print(f"wrote {write_json(args.out, results)}", file=sys.stderr if args.json else sys.stdout)
         return 0
     if args.what == "learn":
         from mrsan.bench.learn_bench import run_learn_bench

@@ -1,0 +1,33 @@
+"""Benchmark CLI conventions: ``--json`` prints only JSON on stdout; a file is written only when
+asked (``--out``), so a benchmark never overwrites a tracked result by accident."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _mrsan(cwd, *args):
+    return subprocess.run([sys.executable, "-m", "mrsan.cli", *args], capture_output=True, text=True,
+                          timeout=600, cwd=cwd)
+
+
+@pytest.mark.parametrize("what,extra", [("env", ["--seconds", "0.02"]),
+                                        ("train", ["--env-steps", "200", "--backends", "native"])])
+def test_bench_json_is_only_json_and_writes_nothing_unless_asked(tmp_path, what, extra):
+    tracked = ROOT / "results" / "bench" / f"{what}.json"
+    before = tracked.read_bytes() if tracked.exists() else None
+    done = _mrsan(tmp_path, "bench", what, "--json", *extra)
+    assert done.returncode == 0, done.stderr[-2000:]
+    results = json.loads(done.stdout)  # nothing but JSON on stdout
+    assert results
+    assert list(tmp_path.iterdir()) == []  # nothing written in the current directory ...
+    assert (tracked.read_bytes() if tracked.exists() else None) == before  # ... nor in the repository
+    out = tmp_path / "sub" / "b.json"
+    done = _mrsan(tmp_path, "bench", what, "--json", "--out", str(out), *extra)
+    assert done.returncode == 0 and json.loads(done.stdout).keys() == json.loads(out.read_text()).keys()
+    assert f"wrote {out}" in done.stderr
