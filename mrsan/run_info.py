@@ -7,6 +7,7 @@ run never leaves a half-written file over a good one.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -15,6 +16,35 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+
+def repository_root() -> Path:
+    """The checkout this package runs from (an editable install), else the current directory."""
+    root = Path(__file__).resolve().parent.parent
+    return root if (root / "pyproject.toml").is_file() and (root / "configs").is_dir() else Path.cwd()
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def code_version() -> str:
+    """Hash of the toolkit's Python sources (``mrsan/``, ``baselines/``): what decides results.
+
+    Unlike the git hash it ignores docs, configs and result files, so a commit that only
+    touches those keeps cached evaluations valid.
+    """
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for pkg in ("mrsan", "baselines"):
+        for f in sorted((root / pkg).rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def git_info() -> dict[str, Any]:

@@ -12,16 +12,10 @@ import json
 import sys
 from pathlib import Path
 
-import mrsan
+from mrsan.run_info import repository_root
 
 #: ``--out`` given without a path
 DEFAULT_OUT = "<repository results/bench>"
-
-
-def repository_root() -> Path:
-    """The checkout this package runs from (an editable install), else the current directory."""
-    root = Path(mrsan.__file__).resolve().parents[1]
-    return root if (root / "pyproject.toml").is_file() and (root / "results").is_dir() else Path.cwd()
 
 
 def resolve_out(out: str | None, what: str) -> Path | None:

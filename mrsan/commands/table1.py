@@ -1,19 +1,28 @@
 """``mrsan table1``: the main job — evaluate every method on Table I's three configurations.
 
-For each configuration (``configs/env/<config>.yaml``) and each method it runs
-``mrsan eval`` on the 500-case test suite into ``results/eval/<method>_<config>/``, using
-the shipped checkpoint ``results/checkpoints/<file>_<config>.{zip,pt}`` for learned
-methods. A learned method without a shipped checkpoint is skipped and its cells say
-"not trained yet"; nothing is ever retrained here. Finally ``mrsan table`` writes
-``results/table1.{md,csv,tex}``.
+For each configuration (``configs/env/<config>.yaml`` of the repository, wherever the
+command runs from) and each method it runs ``mrsan eval`` on the 500-case test suite into
+``results/eval/<method>_<config>/``, using the shipped checkpoint
+``results/checkpoints/<file>_<config>.{zip,pt}`` for learned methods, or the user's own
+(``--checkpoint samarl=path/to/run``). A learned method without a checkpoint is skipped and
+its cells say "not trained yet"; nothing is ever retrained here. Finally ``mrsan table``
+writes ``results/table1.{md,csv,tex}``.
+
+Each cell is cached: its evaluation folder keeps ``cell.json``, the key it was made with
+(method, configuration file, episodes, checkpoint hash, code version). A rerun with the same
+key evaluates nothing and says so; a folder whose key no longer matches is stale and never
+enters the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 from pathlib import Path
 
 from mrsan.env.config import TABLE1_SETTINGS
+from mrsan.run_info import code_version, file_sha256, repository_root, write_json
 
 # method -> checkpoint file stem (None: needs no checkpoint)
 METHODS = {
@@ -22,6 +31,7 @@ METHODS = {
     "samarl-ppo": "samarl_ppo", "samarl-srnn": "samarl_srnn", "samarl": "samarl",
 }
 CHECKPOINT_SUFFIXES = (".zip", ".pt")
+CELL_FILE = "cell.json"
 
 
 def shipped_checkpoint(folder: Path, stem: str, config: str) -> Path | None:
@@ -32,14 +42,70 @@ def shipped_checkpoint(folder: Path, stem: str, config: str) -> Path | None:
     return None
 
 
+def _repo_path(*parts: str) -> str:
+    """A path in the repository, relative to the current directory when below it (stable in outputs)."""
+    path = repository_root().joinpath(*parts)
+    return os.path.relpath(path) if path.resolve().is_relative_to(Path.cwd().resolve()) else str(path)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=500, help="test cases per configuration (default 500)")
     p.add_argument("--workers", type=int, default=2, help="evaluation worker processes (default 2)")
     p.add_argument("--methods", default=",".join(METHODS),
-                   help="comma-separated subset of methods to (re)evaluate; the table shows all present")
-    p.add_argument("--checkpoints", default="results/checkpoints", help="folder of shipped checkpoints")
-    p.add_argument("--eval-dir", default="results/eval", help="where evaluation folders go")
-    p.add_argument("--out", default="results/table1", help="table path without suffix")
+                   help="comma-separated subset of methods to (re)evaluate; the table shows every cell "
+                        "whose cached evaluation is still valid")
+    p.add_argument("--checkpoint", action="append", default=[], metavar="METHOD[@CONFIG]=PATH",
+                   help="use your own checkpoint or run folder for METHOD (in every configuration, or only "
+                        f"in CONFIG: one of {', '.join(TABLE1_SETTINGS)}); repeatable")
+    p.add_argument("--checkpoints", default=_repo_path("results", "checkpoints"),
+                   help="folder of shipped checkpoints (default: the repository's)")
+    p.add_argument("--eval-dir", default=_repo_path("results", "eval"), help="where evaluation folders go")
+    p.add_argument("--out", default=_repo_path("results", "table1"), help="table path without suffix")
+
+
+def parse_overrides(items: list[str]) -> dict[tuple[str, str], str]:
+    """``["samarl=run", "cadrl@fov90_h10_r3=x.pt"]`` -> {(method, config): path} for every cell it names."""
+    out: dict[tuple[str, str], str] = {}
+    for item in items:
+        target, sep, path = item.partition("=")
+        method, _, config = target.partition("@")
+        if not sep or not path or not method:
+            raise ValueError(f"--checkpoint {item!r}: expected METHOD[@CONFIG]=PATH")
+        if METHODS.get(method, None) is None:
+            learned = [m for m, stem in METHODS.items() if stem]
+            raise ValueError(f"--checkpoint {item!r}: {method!r} takes no checkpoint here; choose one of "
+                             f"{', '.join(learned)}")
+        if config and config not in TABLE1_SETTINGS:
+            raise ValueError(f"--checkpoint {item!r}: unknown configuration {config!r}; choose one of "
+                             f"{', '.join(TABLE1_SETTINGS)}")
+        if not Path(path).exists():
+            raise FileNotFoundError(f"--checkpoint {item!r}: {path} does not exist")
+        for c in ([config] if config else TABLE1_SETTINGS):
+            out[(method, c)] = path
+    return out
+
+
+def cell_key(method: str, config_file: Path, episodes: int, checkpoint: Path | None) -> dict:
+    """What a cell's numbers depend on; equal keys mean the cached evaluation is still valid."""
+    return {"method": method, "config": config_file.stem, "config_sha256": file_sha256(config_file),
+            "episodes": int(episodes), "checkpoint_sha256": file_sha256(checkpoint) if checkpoint else None,
+            "code": code_version()}
+
+
+def cached(folder: Path, key: dict) -> bool:
+    try:
+        saved = json.loads((folder / CELL_FILE).read_text())
+    except (OSError, ValueError):
+        return False
+    return saved == key and (folder / "episodes.csv").is_file() and (folder / "run.json").is_file()
+
+
+def checkpoint_file(path: str | Path) -> Path:
+    """A checkpoint file, or the policy file of a run folder."""
+    from mrsan.marl.checkpoint import resolve_checkpoint
+
+    p = Path(path)
+    return p if p.is_file() else resolve_checkpoint(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,25 +115,41 @@ def run(args: argparse.Namespace) -> int:
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"--methods has {unknown[0]!r}; Table I methods are {', '.join(METHODS)}")
+    overrides = parse_overrides(args.checkpoint)
+    configs = Path(_repo_path("configs", "env"))
+    cells = []  # evaluation folders that enter the table
     for config in TABLE1_SETTINGS:
-        for method in methods:
+        config_file = configs / f"{config}.yaml"
+        for method in METHODS:
             stem = METHODS[method]
-            out = str(Path(args.eval_dir) / f"{method}_{config}")
-            cmd = ["eval", "--method", method, "--config", f"configs/env/{config}.yaml",
-                   "--episodes", str(args.episodes), "--workers", str(args.workers), "--out", out]
+            folder = Path(args.eval_dir) / f"{method}_{config}"
+            ckpt = None
             if stem is not None:
-                ckpt = shipped_checkpoint(Path(args.checkpoints), stem, config)
+                given = overrides.get((method, config))
+                ckpt = checkpoint_file(given) if given else shipped_checkpoint(Path(args.checkpoints), stem, config)
                 if ckpt is None:
-                    print(f"{method} on {config}: no shipped checkpoint in {args.checkpoints} -> not trained yet")
+                    print(f"{method} on {config}: no checkpoint in {args.checkpoints} -> not trained yet")
                     continue
+            key = cell_key(method, config_file, args.episodes, ckpt)
+            if cached(folder, key):
+                print(f"{method} on {config}: cached ({folder}; same checkpoint, suite and code)")
+                cells.append(folder)
+                continue
+            if method not in methods:
+                if folder.is_dir():
+                    print(f"{method} on {config}: {folder} is stale (other checkpoint, suite or code) and "
+                          "is left out; add it to --methods to re-evaluate")
+                continue
+            cmd = ["eval", "--method", method, "--config", str(config_file), "--episodes", str(args.episodes),
+                   "--workers", str(args.workers), "--out", str(folder)]
+            if ckpt is not None:
                 cmd += ["--checkpoint", str(ckpt)]
+            (folder / CELL_FILE).unlink(missing_ok=True)  # a half-done evaluation is never "cached"
             code = cli(cmd)
             if code:
                 return code
-    # the table shows every Table I evaluation present, also those of earlier runs of this
-    # command (``--methods`` only limits what is re-evaluated now)
-    present = [str(Path(args.eval_dir) / f"{m}_{c}") for c in TABLE1_SETTINGS for m in METHODS
-               if (Path(args.eval_dir) / f"{m}_{c}" / "run.json").is_file()]
-    if not present:
+            write_json(folder / CELL_FILE, key)
+            cells.append(folder)
+    if not cells:
         raise ValueError("nothing was evaluated")
-    return cli(["table", *present, "--out", args.out])
+    return cli(["table", *map(str, cells), "--out", args.out])

@@ -1,0 +1,56 @@
+"""``mrsan table1``: configs from the repository wherever it runs, cells cached by what decides
+them, stale folders never in the table, a user's own checkpoint via ``--checkpoint``."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _table1(cwd, tmp_path, *extra):
+    cmd = [sys.executable, "-m", "mrsan.cli", "table1", "--episodes", "2", "--workers", "1",
+           "--checkpoints", str(tmp_path / "none"), "--eval-dir", str(tmp_path / "eval"),
+           "--out", str(tmp_path / "t" / "table1"), *extra]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done.stdout
+
+
+def test_table1_from_anywhere_caches_cells_and_takes_a_users_checkpoint(tmp_path):
+    (tmp_path / "none").mkdir()
+    mine = tmp_path / "my_samarl.zip"
+    shutil.copy(ROOT / "results" / "checkpoints" / "samarl_fov90_h10_r3.zip", mine)
+    shutil.copy(ROOT / "results" / "checkpoints" / "samarl_fov90_h10_r3.json", mine.with_suffix(".json"))
+    args = ("--methods", "orca,samarl", "--checkpoint", f"samarl@fov90_h10_r3={mine}")
+    out = _table1(tmp_path, tmp_path, *args)  # cwd outside the repository
+    assert "samarl-srnn on fov90_h10_r3: no checkpoint" in out and "samarl on fov90_h10_r5: no checkpoint" in out
+    table = pd.read_csv(tmp_path / "t" / "table1.csv")
+    evaluated = set(table.loc[table["status"] == "evaluated", "method"] + "_" + table.loc[table["status"] == "evaluated", "config"])
+    assert {"orca_fov90_h10_r3", "orca_fov360_h10_r5", "samarl_fov90_h10_r3"} <= evaluated
+    cell = json.loads((tmp_path / "eval" / "samarl_fov90_h10_r3" / "cell.json").read_text())
+    assert cell["episodes"] == 2 and len(cell["checkpoint_sha256"]) == 64 and cell["code"]
+    first = (tmp_path / "t" / "table1.md").read_text()
+
+    again = _table1(tmp_path, tmp_path, *args)  # nothing changed: nothing is evaluated
+    assert again.count("cached") == 4 and "mrsan eval" not in again
+    assert (tmp_path / "t" / "table1.md").read_text() == first
+
+    # another checkpoint for that cell: its old folder is stale and stays out of the table
+    mine.write_bytes(mine.read_bytes() + b"\0")
+    stale = _table1(tmp_path, tmp_path, "--methods", "orca", "--checkpoint", f"samarl@fov90_h10_r3={mine}")
+    assert "samarl on fov90_h10_r3:" in stale and "is stale" in stale
+    table = pd.read_csv(tmp_path / "t" / "table1.csv")
+    assert not ((table["method"] == "samarl") & (table["status"] == "evaluated")).any()
+
+
+def test_table1_rejects_bad_checkpoint_overrides(tmp_path):
+    for bad, msg in [("samarl", "expected METHOD[@CONFIG]=PATH"), ("orca=x", "takes no checkpoint"),
+                     ("samarl@fov45=x", "unknown configuration 'fov45'"), ("samarl=/no/such", "does not exist")]:
+        done = subprocess.run([sys.executable, "-m", "mrsan.cli", "table1", "--checkpoint", bad],
+                              capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        assert done.returncode == 2 and msg in done.stderr and done.stderr.count("\n") == 1, done.stderr
