@@ -52,9 +52,19 @@ def test_missing_methods_say_not_trained_yet(tmp_path):
     assert [p.name for p in paths] == ["table1.md", "table1.csv", "table1.tex"]
 
 
-def test_paper_reference_numbers():
-    assert PAPER_TABLE1["orca"] == {"success_rate": (25, 21, 23), "social_score": (13, 8, 10)}
-    assert PAPER_TABLE1["samarl"]["success_rate"] == (93, 89, 95)
+# The paper's Table I (samarl.tex), written out independently of mrsan/eval/table.py:
+# success rate and social score per column (90° 10&3, 90° 10&5, 360° 10&5).
+PAPER = {"ORCA": ((25, 21, 23), (13, 8, 10)), "CADRL": ((55, 54, 63), (37, 31, 33)),
+         "SAMARL-PPO": ((72, 71, 72), (68, 65, 67)), "SAMARL-SRNN": ((81, 82, 87), (82, 75, 79)),
+         "SAMARL": ((93, 89, 95), (94, 85, 91))}
+
+
+def test_every_paper_number_sits_in_its_row_and_column():
+    md = table_markdown(build_table([]))
+    for label, (sr, sc) in PAPER.items():
+        row = next(line for line in md.splitlines() if line.startswith(f"| {label} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")][1:]
+        assert [c.rsplit("/ ", 1)[1] for c in cells] == [str(v) for v in (*sr, *sc)], label
 
 
 def test_bad_folder_is_a_clear_error(tmp_path):

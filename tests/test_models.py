@@ -62,7 +62,7 @@ def test_space_layout():
     assert sp["robots"].shape == (5, 2, 5) and sp["robots_mask"].shape == (5, 2)
     assert sp["global"].shape == (3 * 10 + 10 * 5 + 3,) == (global_dim(3, 10),)
     assert all(s.dtype == np.float32 for s in sp.spaces.values())
-    assert local_keys == LOCAL_KEYS and set(local_space(sp).spaces) == set(LOCAL_KEYS)
+    assert set(local_space(sp).spaces) == set(sp.spaces) - {GLOBAL_KEY} == set(LOCAL_KEYS)
     assert GLOBAL_KEY not in make_observation_space(3, 10, 5, include_global=False).spaces
     assert num_other_slots(1) == 1 and num_other_slots(5) == 4
     d = obs_dims(sp)

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from mrsan.marl.policies import ACTION_NET_GAIN, PAPER_PPO_KWARGS, ActorModule, MAPPOPolicy
+from mrsan.marl.policies import ACTION_NET_GAIN, ActorModule, MAPPOPolicy
 from mrsan.models import MLPExtractor, SRNN, STTransformer
 from mrsan.models.mlp import GlobalMLPExtractor
 from mrsan.models.obs_layout import GLOBAL_KEY, LOCAL_KEYS, make_observation_space, sample_observation
@@ -137,14 +137,34 @@ def test_share_features_extractor_is_refused():
         MAPPOPolicy(env.observation_space, env.action_space, lambda _: 1e-3, share_features_extractor=True)
 
 
-def test_paper_defaults():
-    assert PAPER_PPO_KWARGS["learning_rate"] == 5e-4 and PAPER_PPO_KWARGS["n_epochs"] == 5
-    assert PAPER_PPO_KWARGS["clip_range"] == 0.2 and PAPER_PPO_KWARGS["ent_coef"] == 0.01
-    env = DummyRobotEnv()
-    policy = MAPPOPolicy(env.observation_space, env.action_space, lambda _: PAPER_PPO_KWARGS["learning_rate"])
+def test_training_with_the_paper_preset_builds_the_papers_model(tmp_path):
+    """What ``mrsan train`` actually builds (read back from its checkpoint), not a dict beside it."""
+    import yaml
+
+    from mrsan.experiment import load_experiment
+    from mrsan.marl.mappo import MAPPO
+    from mrsan.marl.train import train
+
+    cfg = tmp_path / "paper.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "name": "paper", "method": "samarl", "env": {"num_robots": 2, "num_humans": 2},
+        "ppo": {"preset": "paper", "n_steps": 8},
+        "train": {"env_steps": 100, "num_copies": 2, "eval_episodes": 0, "progress_bar": False}}))
+    out = train(load_experiment(cfg), tmp_path / "run")
+    model = MAPPO.load(out / "checkpoints" / "last.zip", device="cpu")
+    assert (model.learning_rate, model.n_epochs, model.ent_coef, model.gae_lambda) == (5e-4, 5, 0.01, 0.95)
+    assert model.clip_range(1.0) == 0.2 and model.batch_size == 8 * 2 * 2  # one full-batch mini-batch
+    assert abs(model.gamma - 0.99 ** 2) < 1e-12  # per decision of T = 2 local steps (semi-MDP)
+    assert not model.active_masks and not model.separate_grad_clip
+    policy = model.policy
     assert type(policy.pi_features_extractor) is STTransformer  # default actor: SAMARL
     assert isinstance(policy.vf_features_extractor, GlobalMLPExtractor)  # default critic: on global
     assert policy.optimizer.param_groups[0]["lr"] == 5e-4
+
+
+def test_action_head_has_the_papers_output_gain():
+    env = DummyRobotEnv()
+    policy = MAPPOPolicy(env.observation_space, env.action_space, lambda _: 5e-4)
     # orthogonal init with gain 0.01 on the action head: singular values all 0.01
     sv = torch.linalg.svdvals(policy.action_net.weight.detach())
     torch.testing.assert_close(sv, torch.full_like(sv, ACTION_NET_GAIN), rtol=1e-4, atol=1e-6)
@@ -231,7 +251,7 @@ def test_actor_module_exports(actor_cls):
 
 @pytest.mark.parametrize("actor_cls", ACTORS)
 def test_ppo_learn_end_to_end(actor_cls):
-    kw = dict(PAPER_PPO_KWARGS, n_epochs=2)
+    kw = dict(learning_rate=5e-4, n_epochs=2, clip_range=0.2, ent_coef=0.01, gamma=0.99, gae_lambda=0.95)
     model = _model(actor_cls, n_steps=128, **kw)
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(256)

@@ -15,7 +15,8 @@ local tensors, :meth:`MAPPOPolicy.predict_local` takes numpy, and
 :meth:`MAPPOPolicy.actor_module` returns an :class:`ActorModule` (an ``nn.Module``
 sharing the actor's parameters) that ``torch.export.export`` can export.
 
-Paper settings (§V-A): :data:`PAPER_PPO_KWARGS`. The action head's output gain 0.01 is
+PPO settings (the paper's and the default ones) live only in ``mrsan/marl/train_config.py``.
+The action head's output gain 0.01 (paper §V-A) is
 SB3's default with ``ortho_init=True`` (which also re-initialises every ``nn.Linear``
 inside the extractors, orthogonal with gain sqrt(2) and zero bias).
 """
@@ -43,17 +44,6 @@ from torch import nn
 from mrsan.models.mlp import GlobalMLPExtractor
 from mrsan.models.obs_layout import LOCAL_KEYS
 from mrsan.models.st_transformer import STTransformer
-
-#: PPO keyword arguments of the paper (§V-A). One mini-batch per update means
-#: ``batch_size = n_steps * n_envs`` (the trainer sets it; it depends on the rollout size).
-PAPER_PPO_KWARGS: dict[str, Any] = dict(
-    learning_rate=5e-4,
-    n_epochs=5,
-    clip_range=0.2,
-    ent_coef=0.01,
-    gamma=0.99,
-    gae_lambda=0.95,
-)
 
 #: Output-layer gain of the action head (paper §V-A; SB3's default with ortho_init).
 ACTION_NET_GAIN = 0.01
@@ -316,4 +306,4 @@ class ActorModule(nn.Module):
         return (out > 0).to(out.dtype)  # Bernoulli: mode of sigmoid(logits)
 
 
-__all__ = ["MAPPOPolicy", "ActorModule", "DiscMean", "ACTION_MEANS", "PAPER_PPO_KWARGS", "ACTION_NET_GAIN"]
+__all__ = ["MAPPOPolicy", "ActorModule", "DiscMean", "ACTION_MEANS", "ACTION_NET_GAIN"]
