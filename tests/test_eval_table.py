@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from mrsan.eval.table import PAPER_TABLE1, build_table, table_csv, table_latex, table_markdown, write_table
+from mrsan.eval.table import build_table, table_csv, table_latex, table_markdown, write_table
 
 
 def fake_eval(folder, method, config, sr, sc, learned=False, budget=None):

@@ -18,7 +18,6 @@ from mrsan.models.obs_layout import (
     SELF_FEAT_DIM,
     ego_features,
     global_dim,
-    local_keys,
     local_obs,
     local_space,
     make_observation_space,
