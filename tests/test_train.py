@@ -179,3 +179,45 @@ def test_one_progress_bar_in_env_steps_with_success_and_return(tmp_path, capsys)
     assert all(a[0] <= b[0] for a, b in zip(counts, counts[1:]))  # one bar: it never restarts
     assert counts[-1][0] == counts[-1][1] >= 1500
     assert "100%" in renders[-1] and "success " in renders[-1] and "return " in renders[-1]
+
+
+@pytest.mark.slow
+def test_repeated_sigkill_at_random_moments_loses_and_duplicates_nothing(tmp_path):
+    from mrsan.marl.mappo import MAPPO
+
+    cfg = write_config(tmp_path, train={"env_steps": 4000, "eval_every_env_steps": 500})
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "mrsan.cli", "train", str(cfg), "--out", str(out), "--no-progress"]
+    rng = __import__("random").Random(7)
+    for kill in range(3):
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(4.0, 9.0))  # imports take ~3 s: kills land in start-up, rollouts, saves
+        if proc.poll() is not None:
+            break
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        ckpt = out / "checkpoints" / "last.zip"
+        if ckpt.exists():  # whatever is on disk is a complete, loadable checkpoint
+            MAPPO.load(ckpt, device="cpu")
+            assert json.loads((out / "checkpoints" / "last_state.json").read_text())["env_steps"] >= 0
+    subprocess.run(cmd, check=True, capture_output=True)
+    curve = pd.read_csv(out / "curve.csv")
+    steps = curve["env_steps"]
+    assert steps.is_unique and steps.is_monotonic_increasing and steps.iloc[0] == 0 and steps.iloc[-1] >= 4000
+    rollout = 32 * 2 * 2  # decisions x copies x T: one rollout's env steps
+    assert steps.diff().dropna().max() <= 500 + rollout  # no validation point lost
+    assert not list(out.rglob("*.tmp*"))  # no half-written file left behind
+
+
+def test_interrupted_evaluation_rerun_gives_the_same_episodes(tmp_path):
+    cfg = tmp_path / "orca.yaml"
+    cfg.write_text(yaml.safe_dump({"name": "k", "method": "orca", "env": {"num_humans": 4, "num_robots": 2}}))
+    base = [sys.executable, "-m", "mrsan.cli", "eval", "--config", str(cfg), "--episodes", "60", "--no-progress"]
+    subprocess.run(base + ["--out", str(tmp_path / "a")], check=True, capture_output=True)
+    proc = subprocess.Popen(base + ["--out", str(tmp_path / "b")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    time.sleep(4.0)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    subprocess.run(base + ["--out", str(tmp_path / "b")], check=True, capture_output=True)
+    assert (tmp_path / "a" / "episodes.csv").read_bytes() == (tmp_path / "b" / "episodes.csv").read_bytes()
