@@ -25,10 +25,12 @@ def resolve_out(out: str | None, what: str) -> Path | None:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=["env", "train", "learn"],
+    p.add_argument("what", choices=["env", "train", "learn", "soak"],
                    help="env: simulator throughput; train: training env-steps/s per extractor; "
-                        "learn: the learning ladder (validation success vs env steps)")
+                        "learn: the learning ladder (validation success vs env steps); soak: random and "
+                        "ORCA episodes of every Table I configuration with every physics invariant checked")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--episodes", type=int, default=10_000, help="soak: episodes per configuration and driver")
     p.add_argument("--seconds", type=float, default=3.0, help="measuring time per case (env)")
     p.add_argument("--out", nargs="?", const=DEFAULT_OUT,
                    help="write the results: --out alone writes the repository's results/bench/<what>.json, "
@@ -84,6 +86,17 @@ def run(args: argparse.Namespace) -> int:
 
         results = run_env_bench(args.seconds)
         print(json.dumps(results, indent=2) if args.json else _table(results))
+        if args.out:
+            print(f"wrote {write_json(args.out, results)}", file=sys.stderr if args.json else sys.stdout)
+        return 0
+    if args.what == "soak":
+        from mrsan.bench.soak import run_soak, soak_table
+        from mrsan.run_info import write_json
+
+        if args.episodes < 1:
+            raise ValueError(f"--episodes={args.episodes} is not allowed; must be >= 1")
+        results = run_soak(args.episodes)
+        print(json.dumps(results, indent=2) if args.json else soak_table(results))
         if args.out:
             print(f"wrote {write_json(args.out, results)}", file=sys.stderr if args.json else sys.stdout)
         return 0
