@@ -303,13 +303,11 @@ def test_global_critic_position_scale_scales_positions_only():
     import numpy as np
     import torch
 
-    from mrsan.env.config import make_env_config
-    from mrsan.env.parallel_env import CircleCrossingEnv
+    from mrsan.env.observations import observation_space
     from mrsan.models.mlp import GlobalMLPExtractor
     from mrsan.models.obs_layout import split_global
 
-    env = CircleCrossingEnv(make_env_config(num_robots=2, num_humans=3))
-    space = env.observation_space("robot_0")
+    space = observation_space(2, 3, 5, with_global=True)  # what the training adapter gives the critic
     ext = GlobalMLPExtractor(space, position_scale=0.2)
     g = torch.arange(space["global"].shape[0], dtype=torch.float32)[None] + 1.0
     robots, humans, rid = split_global(g * ext.input_scale, 2, 3)

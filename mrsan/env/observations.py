@@ -4,9 +4,12 @@ Layout per robot (L = history, M = humans, K = max(N−1, 1) other-robot slots):
 ``self`` [L, 9] = px, py, vx, vy, ρ, gx, gy, v_pref, θ; ``self_mask`` [L];
 ``humans`` [L, M, 5] = (px, py) relative to the robot, (vx, vy) world frame, ρ;
 ``humans_mask`` [L, M]; ``robots`` [L, K, 5]; ``robots_mask`` [L, K]; frame L−1 is the
-current one, invisible slots are zero and masked. ``global`` [N·10 + M·5 + N]: every
-robot's 9-vector plus its at-goal flag, every human's 5-vector, then this robot's one-hot id.
-The buffers are updated in place by ``write_frame`` (one env, one decision).
+current one, invisible slots are zero and masked. These six keys are the env's per-agent
+observation. The joint state (PettingZoo's ``env.state()``) [N·10 + M·5] is every robot's
+9-vector plus its at-goal flag, then every human's 5-vector; the centralized critic reads
+``global`` = joint state + this robot's one-hot id [N], which only the training adapter adds
+to an agent's observation. The buffers (``global`` included, per robot) are updated in
+place by ``write_frame`` (one env, one decision).
 """
 
 from __future__ import annotations
@@ -30,8 +33,18 @@ def robot_slots(num_robots: int) -> int:
     return max(num_robots - 1, 1)
 
 
+def state_dim(num_robots: int, num_humans: int) -> int:
+    """Width of the joint state (``env.state()``)."""
+    return num_robots * ROBOT_GLOBAL_DIM + num_humans * ENTITY_DIM
+
+
 def global_dim(num_robots: int, num_humans: int) -> int:
-    return num_robots * ROBOT_GLOBAL_DIM + num_humans * ENTITY_DIM + num_robots
+    """Width of ``global``: the joint state plus the robot's one-hot id."""
+    return state_dim(num_robots, num_humans) + num_robots
+
+
+def state_space(num_robots: int, num_humans: int) -> spaces.Box:
+    return spaces.Box(-np.inf, np.inf, (state_dim(num_robots, num_humans),), dtype=np.float32)
 
 
 def observation_shapes(num_robots: int, num_humans: int, history: int) -> dict[str, tuple[int, ...]]:
@@ -47,13 +60,18 @@ def observation_shapes(num_robots: int, num_humans: int, history: int) -> dict[s
     }
 
 
-def observation_space(num_robots: int, num_humans: int, history: int) -> spaces.Dict:
-    """One robot's observation space: unbounded float32 Boxes, masks in [0, 1]."""
+def observation_space(num_robots: int, num_humans: int, history: int, *, with_global: bool = False) -> spaces.Dict:
+    """One robot's observation space: unbounded float32 Boxes, masks in [0, 1].
+
+    The env's own space has the six local keys; ``with_global=True`` adds the critic's
+    ``global`` (what the training adapter gives each agent).
+    """
     def box(key: str, shape: tuple[int, ...]) -> spaces.Box:
         lo, hi = (0.0, 1.0) if key.endswith("_mask") else (-np.inf, np.inf)
         return spaces.Box(lo, hi, shape, dtype=np.float32)
 
-    return spaces.Dict({k: box(k, s) for k, s in observation_shapes(num_robots, num_humans, history).items()})
+    shapes = observation_shapes(num_robots, num_humans, history)
+    return spaces.Dict({k: box(k, s) for k, s in shapes.items() if with_global or k != "global"})
 
 
 def allocate_buffers(num_envs: int, num_robots: int, num_humans: int, history: int) -> dict[str, np.ndarray]:

@@ -2,7 +2,9 @@
 
 Agents are ``robot_0 … robot_{N-1}``; all stay in ``env.agents`` until the episode ends
 (any collision or all robots at goal terminates, the time limit truncates), then all
-leave together. Observations are the Dict of ``mrsan.env.observations``; actions are
+leave together. Observations are the Dict of ``mrsan.env.observations`` (the robot's own
+view only); the joint state is ``env.state()`` / ``env.state_space`` (PettingZoo's
+convention), never part of an agent's observation. Actions are
 ``Box(-1, 1, (2,))`` waypoints in macro mode or ``Box(-1, 1, (3,))`` =
 [a_x/a_max, a_y/a_max, Δθ/Δθ_max] in direct mode. Finite values outside the box are
 accepted: a waypoint (and a direct-mode acceleration) longer than 1 is scaled onto the unit
@@ -19,7 +21,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from mrsan.env.config import EnvConfig, make_env_config
-from mrsan.env.observations import observation_space
+from mrsan.env.observations import observation_space, state_dim, state_space
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.env.world import COLL_HUMAN, COLL_ROBOT, BatchedWorld
 
@@ -58,6 +60,8 @@ class CircleCrossingEnv(ParallelEnv):
         self.world = BatchedWorld(self.cfg, 1, record=render_mode is not None)
         self._obs_spaces = {a: observation_space(n, self.cfg.num_humans, self.cfg.history)
                             for a in self.possible_agents}
+        self.state_space = state_space(n, self.cfg.num_humans)
+        self._state_dim = state_dim(n, self.cfg.num_humans)
         self._act_spaces = {a: spaces.Box(-1.0, 1.0, (self.world.action_dim,), dtype=np.float32)
                             for a in self.possible_agents}
         self._seed_rng = np.random.default_rng()
@@ -70,6 +74,10 @@ class CircleCrossingEnv(ParallelEnv):
 
     def action_space(self, agent: str) -> spaces.Box:
         return self._act_spaces[agent]
+
+    def state(self) -> np.ndarray:
+        """The joint state: every robot's 9-vector and at-goal flag, then every human's 5-vector."""
+        return self.world.obs["global"][0, 0, :self._state_dim].copy()
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode. ``seed`` fixes the test case; without it the next case seed is
@@ -147,7 +155,7 @@ class CircleCrossingEnv(ParallelEnv):
     # helpers ---------------------------------------------------------------------
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         o = self.world.obs
-        return {a: {k: buf[0, i].copy() for k, buf in o.items()}
+        return {a: {k: buf[0, i].copy() for k, buf in o.items() if k != "global"}
                 for i, a in enumerate(self.possible_agents)}
 
     @property

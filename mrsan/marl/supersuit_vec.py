@@ -20,7 +20,7 @@ from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from mrsan.env.config import EnvConfig
 from mrsan.env.parallel_env import CircleCrossingEnv
-from mrsan.marl.vec import TeamVecEnv, derive_seed
+from mrsan.marl.vec import JointStateObservations, TeamVecEnv, derive_seed
 
 
 BASE_SEED_OPTION = "mrsan_base_seed"
@@ -51,7 +51,8 @@ class _CopyFactory:
     def __call__(self):
         import supersuit as ss
 
-        return ss.pettingzoo_env_to_vec_env_v1(_CopySeeding(CircleCrossingEnv(self.cfg), self.copy_index))
+        env = JointStateObservations(_CopySeeding(CircleCrossingEnv(self.cfg), self.copy_index))
+        return ss.pettingzoo_env_to_vec_env_v1(env)
 
 
 def _supersuit_vector(cfg: EnvConfig, num_copies: int, num_cpus: int, obs_space, act_space):

@@ -13,6 +13,11 @@ norm, SB3 must not clip per axis), bool ``dones``, per-robot info dicts with
 
 Env copy k's case stream is a function of (reset seed, k) in both, so copies never share a
 stream; without a seed one entropy seed is drawn.
+
+Each robot's training observation is the env's own (local) observation plus ``global`` =
+the env's joint state (``env.state()``) and the robot's one-hot id, for the centralized
+critic (``JointStateObservations``; the native backend reads the same numbers from the
+world's buffers). The env itself never puts the joint state into an agent's observation.
 """
 
 from __future__ import annotations
@@ -21,9 +26,11 @@ from typing import Any, Literal, Sequence
 
 import numpy as np
 from gymnasium import spaces
+from pettingzoo.utils.wrappers import BaseParallelWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from mrsan.env.config import EnvConfig
+from mrsan.env.observations import observation_space
 from mrsan.env.parallel_env import CircleCrossingEnv, collision_kind, episode_outcome
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.env.world import BatchedWorld
@@ -53,6 +60,32 @@ def unbounded_action_space(space: spaces.Box) -> spaces.Box:
     return spaces.Box(-TRAINING_ACTION_BOUND, TRAINING_ACTION_BOUND, space.shape, dtype=np.float32)
 
 
+class JointStateObservations(BaseParallelWrapper):
+    """Adds ``global`` = ``env.state()`` + the agent's one-hot id to every agent's observation."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        cfg = env.unwrapped.cfg
+        self._ids = np.eye(cfg.num_robots, dtype=np.float32)
+        self._index = {a: i for i, a in enumerate(env.possible_agents)}
+        self._space = observation_space(cfg.num_robots, cfg.num_humans, cfg.history, with_global=True)
+
+    def observation_space(self, agent):
+        return self._space
+
+    def _with_state(self, obs: dict) -> dict:
+        state = self.env.state().astype(np.float32)
+        return {a: {**o, "global": np.concatenate([state, self._ids[self._index[a]]])} for a, o in obs.items()}
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        obs, infos = self.env.reset(seed=seed, options=options)
+        return self._with_state(obs), infos
+
+    def step(self, actions):
+        obs, rewards, terms, truncs, infos = self.env.step(actions)
+        return self._with_state(obs), rewards, terms, truncs, infos
+
+
 class TeamVecEnv(VecEnv):
     """SB3 VecEnv of ``num_copies`` teams of N robots (see module docstring)."""
 
@@ -65,7 +98,8 @@ class TeamVecEnv(VecEnv):
         template = CircleCrossingEnv(cfg)
         agent = template.possible_agents[0]
         self.render_mode = None
-        super().__init__(num_copies * cfg.num_robots, template.observation_space(agent),
+        super().__init__(num_copies * cfg.num_robots,
+                         observation_space(cfg.num_robots, cfg.num_humans, cfg.history, with_global=True),
                          unbounded_action_space(template.action_space(agent)))
         self._pending_seed: int | None = None
         self._actions: np.ndarray | None = None

@@ -77,8 +77,7 @@ def make_observation_space(num_robots: int, num_humans: int, history: int = 5, *
     n, m, hist = int(num_robots), int(num_humans), int(history)
     if n < 1 or m < 0 or hist < 1:
         raise ValueError(f"need num_robots >= 1, num_humans >= 0, history >= 1; got {n}, {m}, {hist}")
-    space = observation_space(n, m, hist)
-    return space if include_global else local_space(space)
+    return observation_space(n, m, hist, with_global=include_global)
 
 
 def local_space(space: spaces.Dict) -> spaces.Dict:
