@@ -452,7 +452,7 @@ def read_checkpoint(checkpoint: str | Path | None) -> dict[str, Any]:
     if not path.is_file():
         raise ValueError(f"CADRL checkpoint {str(path)!r} does not exist")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
+        data = torch.load(path, map_location="cpu", weights_only=True)  # tensors and plain types only: no code runs
     except Exception as err:  # noqa: BLE001 - any unreadable file is the same user error
         raise ValueError(f"CADRL checkpoint {str(path)!r} cannot be read: "
                          f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}") from None

@@ -219,3 +219,20 @@ def test_shipped_checkpoints_load():
         assert p.stat().st_size < 1_000_000
         pol = load_policy(p, cfg)
         assert pol.name == "cadrl" and pol.action_mode == "direct"
+
+
+class _Payload:  # an object whose unpickling would run code
+    def __reduce__(self):
+        return (print, ("code ran",))
+
+
+def test_cadrl_checkpoint_loading_never_runs_code_from_the_file(tmp_path, capsys):
+    import torch
+
+    from baselines.cadrl import read_checkpoint
+
+    bad = tmp_path / "evil.pt"
+    torch.save({"kind": "x", "payload": _Payload()}, bad)
+    with pytest.raises(ValueError, match="cannot be read"):
+        read_checkpoint(bad)
+    assert "code ran" not in capsys.readouterr().out
