@@ -52,6 +52,7 @@ import torch
 import torch.nn as nn
 
 from mrsan.env.config import EnvConfig, make_env_config
+from mrsan.env.observations import LOCAL_KEYS
 from mrsan.eval.policy import LocalObs, Policy, velocity_action
 from mrsan.typed_config import ConfigError, from_mapping, to_dict
 
@@ -309,11 +310,16 @@ def heading_after(theta: np.ndarray, vel: np.ndarray, speed: np.ndarray, cfg: En
 
 
 # ----------------------------------------------------------------------------- policy
+#: robots per value-network pass in ``act_batch``
+BATCH_ROBOTS = 16
+
+
 class CADRLPolicy(Policy):
     """CADRL behind the evaluation interface (``action_mode = "direct"``)."""
 
     name = "cadrl"
     action_mode = "direct"
+    supports_batch = True
 
     def __init__(self, model: ValueNetwork, cfg: CADRLConfig, env_cfg: EnvConfig,
                  trained_env: EnvConfig | None = None):
@@ -336,6 +342,19 @@ class CADRLPolicy(Policy):
             return {}
         decision = self.decide(observations, agents)
         return decision["actions"]
+
+    def act_batch(self, observations: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Every robot of every episode in one decision: one value-network pass for all of them.
+
+        Each row depends only on that robot's own observation, as in ``act``.
+        """
+        n = int(np.asarray(observations["self"]).shape[0])
+        out = np.zeros((n, 3))
+        for start in range(0, n, BATCH_ROBOTS):  # bounded chunks: the pair tensors stay in cache
+            rows = list(range(start, min(start + BATCH_ROBOTS, n)))
+            actions = self.decide({r: {k: observations[k][r] for k in LOCAL_KEYS} for r in rows}, rows)["actions"]
+            out[rows] = np.stack([actions[r] for r in rows])
+        return out
 
     # --- internals (also used by training)
     def action_space_for(self, v_pref: float) -> np.ndarray:
@@ -428,10 +447,14 @@ class CADRLPolicy(Policy):
                                                 cfg.progress_weight * (dg0 - dg1))))
         terminal = reached | collide
         # value of the propagated state: min over visible neighbours
-        pairs = rotate(nxt[:, :, None, :], onext[:, None, :, :]).astype(np.float32)   # [R,A,K,13]
+        # the network runs on visible (robot, neighbour) pairs only; the rest never count
+        seen = np.broadcast_to(mask[:, None, :], (R, A, K))
+        r_idx, a_idx, k_idx = np.nonzero(seen)
+        pairs = rotate(nxt[r_idx, a_idx], onext[r_idx, k_idx]).astype(np.float32)   # [P, 13]
+        v = np.full((R, A, K), np.inf)
         with torch.no_grad():
-            v = self.model(torch.from_numpy(pairs)).squeeze(-1).numpy().astype(np.float64)
-        v = np.where(m, v, np.inf).min(-1) * self.cfg.value_scale
+            v[r_idx, a_idx, k_idx] = self.model(torch.from_numpy(pairs)).squeeze(-1).numpy()
+        v = v.min(-1) * self.cfg.value_scale
         return reward + np.where(terminal, 0.0, self.gamma_bar * v)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -236,3 +237,19 @@ def test_cadrl_checkpoint_loading_never_runs_code_from_the_file(tmp_path, capsys
     with pytest.raises(ValueError, match="cannot be read"):
         read_checkpoint(bad)
     assert "code ran" not in capsys.readouterr().out
+
+
+def test_cadrl_batched_episodes_match_one_at_a_time():
+    """The batched runner (all episodes' robots in one value pass) plays the same episodes."""
+    from baselines.cadrl import load_policy
+    from mrsan.env.config import make_env_config
+    from mrsan.eval.runner import _play
+
+    cfg = make_env_config(num_robots=2, num_humans=4, fov_deg=360, action_mode="direct", time_limit=12.0)
+    policy = load_policy(str(Path(__file__).resolve().parents[1] / "results/checkpoints/cadrl_fov360_h10_r5.pt"), cfg)
+    seeds = [11, 12, 13]
+    batched = _play(policy, cfg, seeds, "cadrl", "x")
+    policy.supports_batch = False  # instance override: the one-episode path
+    single = _play(policy, cfg, seeds, "cadrl", "x")
+    keys = ("outcome", "nav_time", "path_length")
+    assert [{k: r.get(k) for k in keys} for r in batched] == [{k: r.get(k) for k in keys} for r in single]

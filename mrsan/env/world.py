@@ -435,8 +435,9 @@ class BatchedWorld:
 def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray, np.ndarray]:
     """Play every case of ``seeds`` to its end in one BatchedWorld.
 
-    ``predict`` maps the robots' local observations (no ``global``; batch first, E·N rows) to
-    actions [E·N, act_dim]: one call per decision for every robot of every episode. Returns the
+    ``predict`` maps the robots' local observations (no ``global``; batch first, one row per
+    robot of every episode still running) to actions [rows, act_dim]: one call per decision.
+    Returns the
     finished world (its per-episode accumulators, plus ``closest_goal_distance`` [E, N]: each
     robot's closest approach to its goal at decision times), the undiscounted decision-reward
     sums [E, N] and the robots' start positions [E, N, 2].
@@ -453,8 +454,10 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
         live = ~(world.terminated | world.truncated)
         if not live.any():
             return world, returns, starts
-        obs = {k: world.obs[k].reshape((E * N,) + world.obs[k].shape[2:]) for k in local}
-        actions = np.asarray(predict(obs), dtype=np.float64).reshape(E, N, world.action_dim)
-        world.step(actions, live)
+        rows = np.repeat(live, N)  # only the robots of episodes still running are asked
+        obs = {k: world.obs[k].reshape((E * N,) + world.obs[k].shape[2:])[rows] for k in local}
+        actions = np.zeros((E * N, world.action_dim))
+        actions[rows] = np.asarray(predict(obs), dtype=np.float64).reshape(-1, world.action_dim)
+        world.step(actions.reshape(E, N, world.action_dim), live)
         returns[live] += world.rewards[live]
         np.minimum(world.closest_goal_distance, world.goal_distances(), out=world.closest_goal_distance)
