@@ -81,6 +81,10 @@ class CADRLConfig:
     il_epochs: int = 50
     il_learning_rate: float = 0.01
     il_safety_space: float = 0.15
+    # who demonstrates in imitation: "full" = ORCA seeing every agent (privileged, CrowdNav's
+    # practice: the demonstrator is not limited by the robot's sensor); "fov" = ORCA on the
+    # robot's own FOV view. The samples recorded are always the robot's own FOV view.
+    il_demonstrator: Literal["full", "fov"] = "full"
     # --- deep V-learning (CrowdNav train.config) ---
     rl_episodes: int = 10000
     rl_learning_rate: float = 0.001
@@ -147,6 +151,10 @@ class CADRLConfig:
 
     def replace(self, **changes: Any) -> "CADRLConfig":
         return make_cadrl_config(to_dict(self) | changes)
+
+
+#: keys added after checkpoints were first written, with the value those checkpoints used
+ADDED_KEYS = {"il_demonstrator": "fov"}
 
 
 def make_cadrl_config(data: Mapping[str, Any] | None = None, **overrides: Any) -> CADRLConfig:
@@ -497,7 +505,7 @@ def load_policy(checkpoint: str | Path | None, env_cfg: EnvConfig) -> CADRLPolic
     """
     data = read_checkpoint(checkpoint)
     try:
-        cfg = make_cadrl_config(data["cadrl_config"])
+        cfg = make_cadrl_config(ADDED_KEYS | dict(data["cadrl_config"]))
         trained_env = make_env_config(data["env_config"])
     except ConfigError as err:
         raise ValueError(f"CADRL checkpoint {str(checkpoint)!r} has a bad config: {err}") from None

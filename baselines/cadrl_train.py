@@ -58,7 +58,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from baselines.cadrl import (CHECKPOINT_KIND, CHECKPOINT_VERSION, JOINT_STATE_DIM, CADRLConfig,
+from baselines.cadrl import (ADDED_KEYS, CHECKPOINT_KIND, CHECKPOINT_VERSION, JOINT_STATE_DIM, CADRLConfig,
                              CADRLPolicy, joint_pairs, make_cadrl_config, make_policy,
                              min_pair_value, neighbour_states, read_checkpoint)
 from mrsan.env.config import EnvConfig
@@ -110,16 +110,27 @@ class ReplayMemory:
 
 # ----------------------------------------------------------------------------- demonstrator
 class OrcaDemonstrator:
-    """Robots drive with ORCA on their own FOV view (CrowdNav's ORCA policy for the robot:
-    the other agents' preferred velocities are their current ones)."""
+    """Robots drive with ORCA (CrowdNav's ORCA policy for the robot: the other agents'
+    preferred velocities are their current ones).
 
-    def __init__(self, env_cfg: EnvConfig, safety_space: float):
+    ``privileged=True``: ORCA sees every human and robot (the true state of the env), as
+    CrowdNav's demonstrator does; ``False``: only the robot's own FOV view. Either way the
+    returned ``selfs/others/mask`` are the robot's own view: what CADRL records and learns on.
+    """
+
+    def __init__(self, env_cfg: EnvConfig, safety_space: float, privileged: bool = True):
         self.cfg = env_cfg
         self.safety = safety_space
+        self.privileged = privileged
 
-    def desired_velocities(self, obs, agents) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def desired_velocities(self, obs, agents, env=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         cfg = self.cfg
         selfs, others, mask, _ = neighbour_states(obs, agents, cfg)
+        seen_others, seen_mask = others, mask
+        if self.privileged:
+            if env is None:
+                raise ValueError("a privileged ORCA demonstrator needs the env (its true state)")
+            seen_others, seen_mask = _true_neighbours(env.unwrapped, len(agents))
         R = len(agents)
         desired = np.zeros((R, 2))
         for r in range(R):
@@ -129,7 +140,7 @@ class OrcaDemonstrator:
             if d < s[4]:
                 continue
             pref = to_goal / d * s[7] if d > 1.0 else to_goal * s[7]
-            vis = others[r, mask[r]]
+            vis = seen_others[r, seen_mask[r]]
             vis = vis[np.hypot(vis[:, 0] - s[0], vis[:, 1] - s[1]) < cfg.sensor_range * 2]
             pos = np.vstack([s[None, 0:2], vis[:, 0:2]])
             vel = np.vstack([s[None, 2:4], vis[:, 2:4]])
@@ -142,6 +153,14 @@ class OrcaDemonstrator:
                                    time_horizon=cfg.orca_time_horizon)
             desired[r] = new_vel[0]
         return selfs, others, mask, desired
+
+
+def _true_neighbours(env, R: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every human and every other robot, for each robot: [R, M + R - 1, 5] and an all-True mask."""
+    robots, humans = env.robot_states(), env.human_states()
+    rows = [np.vstack([humans, robots[[j for j in range(R) if j != r]][:, :5]]) for r in range(R)]
+    others = np.stack(rows)
+    return others, np.ones(others.shape[:2], dtype=bool)
 
 
 # ----------------------------------------------------------------------------- episodes
@@ -189,7 +208,7 @@ def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy |
     while env.agents:
         local = strip_global(obs)
         if demo is not None:
-            selfs, others, mask, desired = demo.desired_velocities(local, agents)
+            selfs, others, mask, desired = demo.desired_velocities(local, agents, env)
             pairs, _ = joint_pairs(selfs, others, mask)
             parked = np.hypot(selfs[:, 5] - selfs[:, 0], selfs[:, 6] - selfs[:, 1]) < selfs[:, 4]
             actions = {a: velocity_action(local[a]["self"][-1], desired[r], cfg) for r, a in enumerate(agents)}
@@ -442,8 +461,9 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
 
     # ---------------------------------------------------------------- imitation learning
     if not state["il_done"]:
-        say(f"cadrl: imitation learning, {cfg.il_episodes} ORCA episodes, {cfg.il_epochs} epochs")
-        demo = OrcaDemonstrator(env_cfg, cfg.il_safety_space)
+        say(f"cadrl: imitation learning, {cfg.il_episodes} ORCA episodes ({cfg.il_demonstrator} view), "
+            f"{cfg.il_epochs} epochs")
+        demo = OrcaDemonstrator(env_cfg, cfg.il_safety_space, privileged=cfg.il_demonstrator == "full")
         win = Window()
         state["env_steps"] = 0
         for e in range(cfg.il_episodes):
@@ -523,7 +543,7 @@ def _budget_hit(state: dict, env_steps: int | None) -> bool:
 
 
 def _check_same_run(data: dict, cfg: CADRLConfig, env_cfg: EnvConfig, path: Path) -> None:
-    have = dict(data["cadrl_config"])
+    have = ADDED_KEYS | dict(data["cadrl_config"])
     want = to_dict(cfg)
     for key in RESUMABLE_KEYS:
         have.pop(key, None)

@@ -253,3 +253,28 @@ def test_cadrl_batched_episodes_match_one_at_a_time():
     single = _play(policy, cfg, seeds, "cadrl", "x")
     keys = ("outcome", "nav_time", "path_length")
     assert [{k: r.get(k) for k in keys} for r in batched] == [{k: r.get(k) for k in keys} for r in single]
+
+
+def test_privileged_demonstrator_sees_everyone_but_records_the_robots_own_view():
+    from baselines.cadrl import neighbour_states
+    from baselines.cadrl_train import OrcaDemonstrator, run_episode
+    from mrsan.env.config import TABLE1_SETTINGS, make_env_config
+    from mrsan.env.parallel_env import CircleCrossingEnv
+
+    cfg = make_env_config(TABLE1_SETTINGS["fov90_h10_r3"], action_mode="direct")
+    env = CircleCrossingEnv(cfg)
+    outcomes = {}
+    for privileged in (True, False):
+        demo = OrcaDemonstrator(cfg, 0.15, privileged=privileged)
+        eps = [run_episode(env, 1000 + k, demo=demo) for k in range(16)]
+        outcomes[privileged] = sum(e["outcome"] == "success" for e in eps)
+    # at 90 deg FOV-limited ORCA reaches nothing (Table I: 0 %), full-view ORCA ~30 %
+    assert outcomes[True] > outcomes[False]
+    obs, _ = env.reset(seed=5)
+    from mrsan.eval.policy import strip_global
+    demo = OrcaDemonstrator(cfg, 0.15, privileged=True)
+    selfs, others, mask, _ = demo.desired_velocities(strip_global(obs), env.possible_agents, env)
+    own = neighbour_states(strip_global(obs), env.possible_agents, cfg)
+    np.testing.assert_array_equal(mask, own[2])  # what is recorded is the FOV view
+    with pytest.raises(ValueError, match="needs the env"):
+        demo.desired_velocities(strip_global(obs), env.possible_agents)
