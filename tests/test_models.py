@@ -357,3 +357,21 @@ def test_policy_with_disc_mean_saves_loads_and_exports_the_bounded_mean(tmp_path
     local = {k: torch.as_tensor(v) for k, v in obs.items() if k != "global"}
     assert torch.allclose(loaded.policy.actor_module()(local), mean, atol=1e-6)
     model.learn(16)  # the rollout/update path runs through the bounded mean
+
+
+def test_global_critic_with_the_agents_own_view_appends_local_features():
+    import torch
+
+    from mrsan.env.observations import observation_space
+    from mrsan.models.mlp import GlobalMLPExtractor
+
+    space = observation_space(3, 4, 5, with_global=True)
+    plain = GlobalMLPExtractor(space)
+    agent = GlobalMLPExtractor(space, local_net_arch=(32,))
+    assert agent.features_dim == plain.features_dim + 32
+    obs = {k: torch.as_tensor(v.sample()[None]) for k, v in space.spaces.items()}
+    out = agent(obs)
+    assert out.shape == (1, agent.features_dim)
+    moved = dict(obs, humans=obs["humans"] + 1.0)  # the agent's own view changes, global does not
+    assert not torch.equal(agent(moved)[:, -32:], out[:, -32:])
+    assert torch.equal(agent(moved)[:, :-32], out[:, :-32])

@@ -11,6 +11,7 @@ env:
 model:
   extractor: st_transformer
   centralized_critic: true
+  action_mean: linear   # SB3's Gaussian head, as the paper's code (the toolkit bounds the mean)
 ppo:
   preset: paper
 train:

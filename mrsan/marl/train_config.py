@@ -30,8 +30,9 @@ class ModelConfig:
     pi_layers: tuple[int, ...] = (64,)
     vf_layers: tuple[int, ...] = (64,)
     log_std_init: float = -0.5
-    # the Gaussian mean of the waypoint: "linear" (SB3) or "disc" (bounded, direction kept)
-    action_mean: Literal["linear", "disc"] = "linear"
+    # the Gaussian mean of the waypoint: "disc" (bounded to the unit disc, direction kept;
+    # README "Interpretations") or "linear" (SB3's: the head's output, unbounded)
+    action_mean: Literal["linear", "disc"] = "disc"
 
 
 @dataclass(frozen=True)

@@ -84,6 +84,9 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
     :param position_scale: factor applied to every position (robots' and humans' x, y, the
         robots' goals) before the MLP, e.g. ``1 / circle_radius`` so that a Tanh layer does
         not start saturated on raw metres; 1.0 (default) reads raw world coordinates
+    :param local_net_arch: if given, hidden widths of an ``MLPExtractor`` over this robot's own
+        egocentric (local) observation, whose features are appended: MAPPO's agent-specific
+        global state (joint state + the agent's own view); None (default): ``global`` only
     """
 
     def __init__(
@@ -94,9 +97,12 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
         num_robots: int | None = None,
         num_humans: int | None = None,
         position_scale: float = 1.0,
+        local_net_arch: Sequence[int] | None = None,
     ):
         net_arch = tuple(int(w) for w in net_arch)
-        super().__init__(observation_space, net_arch[-1] if net_arch else 1)
+        local = MLPExtractor(observation_space, local_net_arch) if local_net_arch else None
+        super().__init__(observation_space, (net_arch[-1] if net_arch else 1) + (local.features_dim if local else 0))
+        self.local = local
         g = observation_space[GLOBAL_KEY].shape[0]
         if num_humans is None:
             num_humans = observation_space[HUMANS_KEY].shape[1] if HUMANS_KEY in observation_space.spaces else None
@@ -128,4 +134,5 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
         rows = torch.cat([robots, dg, dist, torch.cos(th), torch.sin(th)], dim=-1)  # [B, N, 15]
         own = (rid.unsqueeze(-1) * rows).sum(1)  # [B, 15]
         b = gv.shape[0]
-        return self.net(torch.cat([gv, own, rows.reshape(b, -1)], dim=-1))
+        joint = self.net(torch.cat([gv, own, rows.reshape(b, -1)], dim=-1))
+        return joint if self.local is None else torch.cat([joint, self.local(observations)], dim=-1)
