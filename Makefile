@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 bench bench-learn study-s1 demo clean-cache
+.PHONY: install test table1 bench bench-learn study-s1 study-s3 demo clean-cache
 
 install: $(STAMP)
 
@@ -31,20 +31,33 @@ bench: install
 bench-learn: install
 	$(BIN)/mrsan bench learn --stages S1,S2,S3,S4 --out
 
-# The settings study behind the default PPO preset (README, "Interpretations"). Finished runs
-# under runs/bench_learn/ are read back, so this reruns only what is missing.
+# The settings study behind the defaults (README, "Interpretations"). Finished runs under
+# runs/bench_learn/<label>/ are read back, so this reruns only what is missing. Arms marked
+# `linear` were measured with SB3's unbounded Gaussian mean (before model.action_mean: disc).
 L := $(BIN)/mrsan bench learn --stages S1 --out
+LIN := --set model.action_mean=linear
 study-s1: install
 	$(L) --seeds 3 --label default
-	$(L) --seeds 3 --label default --method samarl-srnn
-	$(L) --seeds 3 --label default --method samarl-ppo
-	$(L) --preset paper --label paper
-	$(L) --seeds 3 --label mb8-lr5e-4-nomask --set ppo.learning_rate=5e-4 --set ppo.active_masks=false
-	$(L) --seeds 3 --label mb8-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.separate_grad_clip=true
-	$(L) --label mb4-lr5e-4 --set ppo.learning_rate=5e-4 --set ppo.minibatches=4
-	$(L) --label mb16-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.minibatches=16 --set ppo.separate_grad_clip=true
-	$(L) --seeds 2 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}"
+	$(L) --seeds 3 --label linear-mean $(LIN)
+	$(L) --seeds 3 --label linear-mean --method samarl-srnn $(LIN)
+	$(L) --seeds 3 --label linear-mean --method samarl-ppo $(LIN)
+	$(L) --preset paper --label paper $(LIN)
+	$(L) --seeds 3 --label mb8-lr5e-4-nomask --set ppo.learning_rate=5e-4 --set ppo.active_masks=false $(LIN)
+	$(L) --seeds 3 --label mb8-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.separate_grad_clip=true $(LIN)
+	$(L) --seeds 3 --label lr5e-4-linear --set ppo.learning_rate=5e-4 --set ppo.lr_schedule=linear $(LIN)
+	$(L) --label mb4-lr5e-4 --set ppo.learning_rate=5e-4 --set ppo.minibatches=4 $(LIN)
+	$(L) --label mb16-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.minibatches=16 --set ppo.separate_grad_clip=true $(LIN)
+	$(L) --seeds 2 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}" $(LIN)
 	$(BIN)/mrsan bench learn --report
+
+# 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, and the
+# agent-specific critic; two seeds each (about 45 min per run on one core).
+S3 := $(BIN)/mrsan bench learn --stages S3 --out
+study-s3: install
+	$(S3) --seeds 2 --label default
+	$(S3) --seeds 2 --label disc-ascritic --set "model.critic_kwargs={local_net_arch: [128]}"
+	$(S3) --seeds 1 --label linear-mean $(LIN)
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
