@@ -73,6 +73,11 @@ def test_time_limit_sets_truncated(backend):
     _, dones, infos = run_until_done(venv, lambda v: np.zeros((v.num_envs, 2), np.float32))
     assert dones.all()
     assert all(info["TimeLimit.truncated"] for info in infos)
+    # SB3 bootstraps a truncated episode from each robot's own terminal observation
+    for i, info in enumerate(infos):
+        term = info["terminal_observation"]
+        assert set(term) == set(venv.observation_space.spaces)
+        np.testing.assert_array_equal(term["global"][-2:], np.eye(2)[i % 2])
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
