@@ -32,17 +32,25 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def code_version() -> str:
-    """Hash of the toolkit's Python sources (``mrsan/``, ``baselines/``): what decides results.
+#: sources that cannot change an evaluation's numbers (CLI, benchmarks, plots, table rendering)
+NOT_RESULT_CODE = ("mrsan/cli.py", "mrsan/commands/", "mrsan/bench/", "mrsan/eval/curves.py",
+                   "mrsan/eval/plots.py", "mrsan/eval/table.py")
 
-    Unlike the git hash it ignores docs, configs and result files, so a commit that only
-    touches those keeps cached evaluations valid.
+
+def code_version() -> str:
+    """Hash of the Python sources that decide results (``mrsan/``, ``baselines/``).
+
+    Unlike the git hash it ignores docs, configs, result files and the modules of
+    ``NOT_RESULT_CODE``, so a commit that only touches those keeps cached evaluations valid.
     """
     root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
     for pkg in ("mrsan", "baselines"):
         for f in sorted((root / pkg).rglob("*.py")):
-            h.update(str(f.relative_to(root)).encode())
+            rel = f.relative_to(root).as_posix()
+            if rel.startswith(NOT_RESULT_CODE):
+                continue
+            h.update(rel.encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
 

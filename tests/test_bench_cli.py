@@ -27,6 +27,8 @@ def test_bench_json_is_only_json_and_writes_nothing_unless_asked(tmp_path, what,
     assert results
     assert list(tmp_path.iterdir()) == []  # nothing written in the current directory ...
     assert (tracked.read_bytes() if tracked.exists() else None) == before  # ... nor in the repository
+    if what != "env":
+        return  # --out is the same code path for every benchmark: checked once, on the fast one
     out = tmp_path / "sub" / "b.json"
     done = _mrsan(tmp_path, "bench", what, "--json", "--out", str(out), *extra)
     assert done.returncode == 0 and json.loads(done.stdout).keys() == json.loads(out.read_text()).keys()

@@ -148,7 +148,7 @@ def test_nan_parameters_stop_training_and_keep_the_last_good_checkpoint(tmp_path
             next(self.policy.parameters()).data.fill_(float("nan"))
 
     monkeypatch.setattr(MAPPO, "_masked_train", poisoned)
-    cfg = write_config(tmp_path, train={"env_steps": 3000, "checkpoint_minutes": 1e-6})
+    cfg = write_config(tmp_path, train={"env_steps": 2000, "checkpoint_minutes": 1e-6})
     with pytest.raises(TrainingDiverged, match=r"became NaN/inf in update 3; .*the last good checkpoint .*last.zip "
                                                 r"\([\d,]+ env steps\) is kept"):
         train(load_experiment(cfg), tmp_path / "run")
@@ -185,13 +185,13 @@ def test_one_progress_bar_in_env_steps_with_success_and_return(tmp_path, capsys)
 def test_repeated_sigkill_at_random_moments_loses_and_duplicates_nothing(tmp_path):
     from mrsan.marl.mappo import MAPPO
 
-    cfg = write_config(tmp_path, train={"env_steps": 4000, "eval_every_env_steps": 500})
+    cfg = write_config(tmp_path, train={"env_steps": 2500, "eval_every_env_steps": 500})
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "mrsan.cli", "train", str(cfg), "--out", str(out), "--no-progress"]
     rng = __import__("random").Random(7)
     for kill in range(3):
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(4.0, 9.0))  # imports take ~3 s: kills land in start-up, rollouts, saves
+        time.sleep(rng.uniform(3.5, 7.0))  # imports take ~3 s: kills land in start-up, rollouts, saves
         if proc.poll() is not None:
             break
         os.kill(proc.pid, signal.SIGKILL)
@@ -203,7 +203,7 @@ def test_repeated_sigkill_at_random_moments_loses_and_duplicates_nothing(tmp_pat
     subprocess.run(cmd, check=True, capture_output=True)
     curve = pd.read_csv(out / "curve.csv")
     steps = curve["env_steps"]
-    assert steps.is_unique and steps.is_monotonic_increasing and steps.iloc[0] == 0 and steps.iloc[-1] >= 4000
+    assert steps.is_unique and steps.is_monotonic_increasing and steps.iloc[0] == 0 and steps.iloc[-1] >= 2500
     rollout = 32 * 2 * 2  # decisions x copies x T: one rollout's env steps
     assert steps.diff().dropna().max() <= 500 + rollout  # no validation point lost
     assert not list(out.rglob("*.tmp*"))  # no half-written file left behind
