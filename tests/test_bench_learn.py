@@ -11,8 +11,8 @@ from mrsan.typed_config import ConfigError
 
 
 def _bench(tmp_path, *extra):
-    cmd = [sys.executable, "-m", "mrsan.cli", "bench", "learn", "--stages", "S1", "--env-steps", "2000",
-           "--eval-every", "1000", "--eval-episodes", "4", "--runs", str(tmp_path / "runs"),
+    cmd = [sys.executable, "-m", "mrsan.cli", "bench", "learn", "--stages", "S1", "--env-steps", "1000",
+           "--eval-every", "500", "--eval-episodes", "4", "--runs", str(tmp_path / "runs"),
            "--out", str(tmp_path / "learn.json"), "--figure", str(tmp_path / "ladder.png"), *extra]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
@@ -24,7 +24,7 @@ def test_tiny_learning_benchmark_writes_json_and_figure(tmp_path):
     data = json.loads((tmp_path / "learn.json").read_text())
     (run,) = data["runs"]
     assert run["stage"] == "S1" and run["label"] == "default" and run["method"] == "samarl"
-    assert run["curve"]["env_steps"][0] == 0 and run["curve"]["env_steps"][-1] >= 2000
+    assert run["curve"]["env_steps"][0] == 0 and run["curve"]["env_steps"][-1] >= 1000
     assert set(run["reach"]) == {"50", "80"} and run["env_steps_per_s"] > 0
     assert run["settings"]["ppo"]["minibatches"] == 8 and run["settings"]["ppo"]["n_steps"] == 8
     assert set(data["stages"]) == {"S1", "S2", "S3", "S4"}

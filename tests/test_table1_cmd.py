@@ -39,6 +39,8 @@ def test_table1_from_anywhere_caches_cells_and_takes_a_users_checkpoint(tmp_path
     again = _table1(tmp_path, tmp_path, *args)  # nothing changed: nothing is evaluated
     assert again.count("cached") == 4 and "mrsan eval" not in again
     assert (tmp_path / "t" / "table1.md").read_text() == first
+    fresh = _table1(tmp_path, tmp_path, "--fresh", *args[2:], "--methods", "orca")  # the cache can be ignored
+    assert "orca on fov90_h10_r3: cached" not in fresh and "samarl on fov90_h10_r3: cached" in fresh
 
     # another checkpoint for that cell: its old folder is stale and stays out of the table
     mine.write_bytes(mine.read_bytes() + b"\0")

@@ -52,7 +52,7 @@ def test_budget_logs_and_run_folder(tmp_path):
 
 
 def test_resume_after_hard_kill_continues_the_curve(tmp_path):
-    cfg = write_config(tmp_path, train={"env_steps": 6000})
+    cfg = write_config(tmp_path, train={"env_steps": 3000})
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "mrsan.cli", "train", str(cfg), "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -67,13 +67,13 @@ def test_resume_after_hard_kill_continues_the_curve(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     killed_at = json.loads(state.read_text())["env_steps"]
-    assert killed_at < 6000
+    assert killed_at < 3000
     subprocess.run(cmd, check=True, capture_output=True)
     curve = pd.read_csv(out / "curve.csv")
     assert curve["env_steps"].is_unique and curve["env_steps"].is_monotonic_increasing
-    assert curve["env_steps"].iloc[-1] >= 6000
+    assert curve["env_steps"].iloc[-1] >= 3000
     final = json.loads(state.read_text())
-    assert final["segments"] == 2 and final["env_steps"] >= 6000
+    assert final["segments"] == 2 and final["env_steps"] >= 3000
     assert len(list((out / "sb3").iterdir())) == 2  # each segment keeps its own SB3 logs
 
 

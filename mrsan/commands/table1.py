@@ -61,6 +61,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder of shipped checkpoints (default: the repository's)")
     p.add_argument("--eval-dir", default=_repo_path("results", "eval"), help="where evaluation folders go")
     p.add_argument("--out", default=_repo_path("results", "table1"), help="table path without suffix")
+    p.add_argument("--fresh", action="store_true",
+                   help="ignore the cache for the methods of --methods: re-evaluate them from scratch")
 
 
 def parse_overrides(items: list[str]) -> dict[tuple[str, str], str]:
@@ -131,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
                     print(f"{method} on {config}: no checkpoint in {args.checkpoints} -> not trained yet")
                     continue
             key = cell_key(method, config_file, args.episodes, ckpt)
-            if cached(folder, key):
+            if cached(folder, key) and not (args.fresh and method in methods):
                 print(f"{method} on {config}: cached ({folder}; same checkpoint, suite and code)")
                 cells.append(folder)
                 continue
