@@ -18,9 +18,13 @@ from pathlib import Path
 from typing import Any
 
 
+#: the folder holding the ``mrsan`` package (the checkout, for an editable install)
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+
+
 def repository_root() -> Path:
     """The checkout this package runs from (an editable install), else the current directory."""
-    root = Path(__file__).resolve().parent.parent
+    root = PACKAGE_ROOT
     return root if (root / "pyproject.toml").is_file() and (root / "configs").is_dir() else Path.cwd()
 
 
@@ -43,7 +47,7 @@ def code_version() -> str:
     Unlike the git hash it ignores docs, configs, result files and the modules of
     ``NOT_RESULT_CODE``, so a commit that only touches those keeps cached evaluations valid.
     """
-    root = Path(__file__).resolve().parent.parent
+    root = PACKAGE_ROOT
     h = hashlib.sha256()
     for pkg in ("mrsan", "baselines"):
         for f in sorted((root / pkg).rglob("*.py")):
@@ -57,7 +61,7 @@ def code_version() -> str:
 
 def git_info() -> dict[str, Any]:
     """Commit hash and dirty flag of the checkout this package runs from (None if not a repo)."""
-    root = Path(__file__).resolve().parent.parent
+    root = PACKAGE_ROOT
 
     def git(*args: str) -> str | None:
         try:

@@ -45,17 +45,15 @@ def _random_driver(rng: np.random.Generator) -> Callable:
 
 def _orca_driver(cfg: EnvConfig) -> Callable:
     from baselines.orca import ORCAPolicy
-    from mrsan.eval.policy import velocity_action
+    from mrsan.env.observations import LOCAL_KEYS
 
     policy = ORCAPolicy(cfg)
-    local = ("self", "self_mask", "humans", "humans_mask", "robots", "robots_mask")
 
     def act(world: BatchedWorld) -> np.ndarray:
         out = np.zeros((world.num_envs, cfg.num_robots, 3))
         for e in range(world.num_envs):
-            for i in range(cfg.num_robots):
-                obs = {k: world.obs[k][e, i] for k in local}
-                out[e, i] = velocity_action(obs["self"][-1], policy.desired_velocity(obs), cfg)
+            actions = policy.act({i: {k: world.obs[k][e, i] for k in LOCAL_KEYS} for i in range(cfg.num_robots)})
+            out[e] = [actions[i] for i in range(cfg.num_robots)]
         return out
     return act
 
