@@ -36,9 +36,14 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-#: sources that cannot change an evaluation's numbers (CLI, benchmarks, plots, table rendering)
+#: sources that cannot change an evaluation's numbers: the CLI, benchmarks, plots, table
+#: rendering and seed statistics, and the training-only modules that ``mrsan eval`` never
+#: imports (tests/test_run_info.py checks that for every kind of method)
 NOT_RESULT_CODE = ("mrsan/cli.py", "mrsan/commands/", "mrsan/bench/", "mrsan/eval/curves.py",
-                   "mrsan/eval/plots.py", "mrsan/eval/table.py")
+                   "mrsan/eval/plots.py", "mrsan/eval/table.py", "mrsan/eval/stats.py",
+                   "mrsan/marl/mappo.py", "mrsan/marl/train.py", "mrsan/marl/train_config.py",
+                   "mrsan/marl/callbacks.py", "mrsan/marl/vec.py", "mrsan/marl/supersuit_vec.py",
+                   "mrsan/marl/validation.py", "baselines/cadrl_train.py")
 
 
 def code_version() -> str:

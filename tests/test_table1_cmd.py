@@ -56,3 +56,29 @@ def test_table1_rejects_bad_checkpoint_overrides(tmp_path):
         done = subprocess.run([sys.executable, "-m", "mrsan.cli", "table1", "--checkpoint", bad],
                               capture_output=True, text=True, timeout=120, cwd=tmp_path)
         assert done.returncode == 2 and msg in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
+def test_evaluation_never_imports_the_modules_left_out_of_the_code_version(tmp_path):
+    """``code_version`` skips NOT_RESULT_CODE; that is sound only if ``mrsan eval`` of every kind
+    of method (ORCA, CADRL, transformer and SRNN checkpoints) never runs those files."""
+    from mrsan.run_info import NOT_RESULT_CODE
+
+    ck = ROOT / "results" / "checkpoints"
+    runs = [("orca", None), ("cadrl", ck / "cadrl_fov90_h10_r3.pt"), ("samarl", ck / "samarl_fov90_h10_r3.zip"),
+            ("samarl-srnn", ck / "samarl_srnn_fov90_h10_r3.zip")]
+    script = ["import sys", "from mrsan.cli import main"]
+    for i, (method, path) in enumerate(runs):
+        args = ["eval", "--method", method, "--config", str(ROOT / "configs/env/fov90_h10_r3.yaml"),
+                "--episodes", "1", "--workers", "1", "--out", str(tmp_path / str(i))]
+        args += ["--checkpoint", str(path)] if path else []
+        script.append(f"assert main({args!r}) == 0")
+    script.append("print('\\n'.join(f.__file__ for m, f in list(sys.modules.items()) "
+                  "if m.startswith(('mrsan', 'baselines')) and getattr(f, '__file__', None)))")
+    done = subprocess.run([sys.executable, "-c", "\n".join(script)], capture_output=True, text=True,
+                          timeout=600, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-3000:]
+    loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in done.stdout.split("\n") if f.endswith(".py")}
+    assert "mrsan/models/srnn.py" in loaded and "baselines/cadrl.py" in loaded  # all four kinds ran
+    entry_points = ("mrsan/cli.py", "mrsan/commands/")
+    leaked = sorted(f for f in loaded if f.startswith(NOT_RESULT_CODE) and not f.startswith(entry_points))
+    assert not leaked, f"evaluation imports modules left out of code_version: {leaked}"

@@ -21,15 +21,7 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-# two-sided 97.5 % Student t quantiles for 1..30 degrees of freedom (no SciPy needed)
-_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-         2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
-
-
-def t975(dof: int) -> float:
-    return _T975[dof - 1] if dof <= len(_T975) else 1.96
-
+from mrsan.eval.stats import t975  # noqa: E402
 
 @dataclass
 class Run:

@@ -1,0 +1,37 @@
+"""Statistics over training seeds: mean and 95 % Student-t confidence interval (no SciPy).
+
+CIs over *test cases* (bootstrap) live in :mod:`mrsan.eval.metrics`; this module owns the
+CI over *seeds* used by the tables (``mrsan table``, ``mrsan table1``) and the learning-curve
+bands (:mod:`mrsan.eval.curves`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+# two-sided 97.5 % Student t quantiles for 1..30 degrees of freedom
+_T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+         2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+
+
+def t975(dof: int) -> float:
+    """The 97.5 % quantile of Student's t with ``dof`` degrees of freedom (1.96 beyond 30)."""
+    if dof < 1:
+        raise ValueError(f"dof={dof} must be >= 1")
+    return _T975[dof - 1] if dof <= len(_T975) else 1.96
+
+
+def seed_mean_ci(values: Iterable[float]) -> dict[str, float | int | None]:
+    """{mean, ci_low, ci_high, half_width, n} over seeds; one seed has no CI (None)."""
+    xs = [float(v) for v in values]
+    n = len(xs)
+    if n == 0:
+        raise ValueError("seed_mean_ci needs at least one value")
+    mean = sum(xs) / n
+    if n == 1:
+        return {"mean": mean, "ci_low": None, "ci_high": None, "half_width": None, "n": 1}
+    sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (n - 1))
+    half = t975(n - 1) * sd / math.sqrt(n)
+    return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "half_width": half, "n": n}
