@@ -9,7 +9,7 @@ import pytest
 from mrsan.eval.table import build_table, table_csv, table_latex, table_markdown, write_table
 
 
-def fake_eval(folder, method, config, sr, sc, learned=False, budget=None):
+def fake_eval(folder, method, config, sr, sc, learned=False, budget=None, seed=None):
     folder.mkdir(parents=True)
     metric = {"value": sr, "ci_low": sr - 0.02, "ci_high": sr + 0.02, "unit": "fraction", "over": "episodes"}
     summary = {"episodes": 500, "num_robots": 3, "outcomes": {"success": int(500 * sr)},
@@ -18,6 +18,8 @@ def fake_eval(folder, method, config, sr, sc, learned=False, budget=None):
                "social_score": {"label": "F_SC (reconstruction)", "value": sc, "ci_low": sc - 1, "ci_high": sc + 1}}
     run = {"method": method, "config": config, "checkpoint": "ck.zip" if learned else None,
            "training_budget": budget}
+    if seed is not None:
+        run["training_seed"] = seed
     (folder / "summary.json").write_text(json.dumps(summary))
     (folder / "run.json").write_text(json.dumps(run))
     return folder
@@ -70,3 +72,33 @@ def test_every_paper_number_sits_in_its_row_and_column():
 def test_bad_folder_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="mrsan eval --out"):
         build_table([tmp_path])
+
+
+def test_seeds_of_a_cell_give_mean_and_student_t_ci(tmp_path):
+    # three seeds: 60, 70, 80 % -> mean 70, sd 10, half-width t(2)=4.303 * 10 / sqrt(3) = 24.84
+    dirs = [fake_eval(tmp_path / f"s{k}", "samarl", "fov90_h10_r3", sr, 50.0 + k, learned=True, seed=k)
+            for k, sr in ((2, 0.8), (0, 0.6), (1, 0.7))]
+    dirs.append(fake_eval(tmp_path / "one", "samarl-ppo", "fov90_h10_r3", 0.5, 40.0, learned=True, seed=0))
+    t = build_table(dirs)
+    assert [e.seed for e in t.seeds("samarl", "fov90_h10_r3")] == [0, 1, 2] and not t.warnings
+    md = table_markdown(t)
+    samarl = next(line for line in md.splitlines() if line.startswith("| SAMARL |"))
+    assert "| 70.0 ± 24.8 (3) / 93 |" in samarl and "| 51.0 ± 2.5 (3) / 94 |" in samarl
+    ppo = next(line for line in md.splitlines() if line.startswith("| SAMARL-PPO |"))
+    assert "| 50.0 / 72 |" in ppo  # one seed: its value, no CI over seeds
+    raw = [line for line in md.splitlines() if line.startswith("| SAMARL | fov90_h10_r3 |")]
+    assert [line.split(" | ")[2] for line in raw] == ["0", "1", "2"]  # one raw row per seed, in seed order
+    rows = [r for r in csv.DictReader(io.StringIO(table_csv(t))) if r["method"] == "samarl" and r["status"] == "evaluated"]
+    assert [r["training_seed"] for r in rows] == ["0", "1", "2"] and {r["seeds"] for r in rows} == {"3"}
+    assert float(rows[0]["success_rate_seed_mean"]) == pytest.approx(70.0)
+    assert float(rows[0]["success_rate_seed_ci_low"]) == pytest.approx(70.0 - 4.303 * 10 / 3 ** 0.5, abs=1e-3)
+    assert "70.0 $\\pm$ 24.8 (3) (93)" in table_latex(t)
+
+
+def test_the_same_seed_twice_keeps_the_later_folder_and_warns(tmp_path):
+    a = fake_eval(tmp_path / "a", "samarl", "fov90_h10_r3", 0.6, 50.0, learned=True, seed=0)
+    b = fake_eval(tmp_path / "b", "samarl", "fov90_h10_r3", 0.7, 55.0, learned=True, seed=0)
+    t = build_table([a, b])
+    assert [e.folder for e in t.seeds("samarl", "fov90_h10_r3")] == [str(b)]
+    assert t.warnings == [f"samarl on fov90_h10_r3: {b} replaces {a}"]
+    assert "| 70.0 / 93 |" in table_markdown(t)

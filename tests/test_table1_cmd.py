@@ -82,3 +82,24 @@ def test_evaluation_never_imports_the_modules_left_out_of_the_code_version(tmp_p
     entry_points = ("mrsan/cli.py", "mrsan/commands/")
     leaked = sorted(f for f in loaded if f.startswith(NOT_RESULT_CODE) and not f.startswith(entry_points))
     assert not leaked, f"evaluation imports modules left out of code_version: {leaked}"
+
+
+def test_every_shipped_seed_of_a_cell_is_found_and_knows_its_training_seed(tmp_path):
+    from mrsan.commands.table1 import shipped_seeds
+    from mrsan.eval.budget import training_seed
+
+    for name in ("samarl_fov90_h10_r3.zip", "samarl_fov90_h10_r3_s2.zip", "samarl_fov90_h10_r3_s10.zip",
+                 "samarl_fov90_h10_r3_s1.pt", "samarl_fov90_h10_r3_sx.zip", "samarl_fov90_h10_r5_s1.zip"):
+        (tmp_path / name).write_bytes(b"x")
+    (tmp_path / "samarl_fov90_h10_r3.json").write_text(json.dumps({"seed": 7}))
+    found = shipped_seeds(tmp_path, "samarl", "fov90_h10_r3")
+    assert [(suffix, p.name) for suffix, p in found] == [
+        ("", "samarl_fov90_h10_r3.zip"), ("_s1", "samarl_fov90_h10_r3_s1.pt"), ("_s2", "samarl_fov90_h10_r3_s2.zip"),
+        ("_s10", "samarl_fov90_h10_r3_s10.zip")]
+    assert [training_seed(str(p)) for _, p in found] == [7, 1, 2, 10]  # metadata first, then the file name
+    run = tmp_path / "run"
+    (run / "final").mkdir(parents=True)
+    (run / "config.yaml").write_text("train:\n  seed: 3\n")
+    (run / "final" / "policy.zip").write_bytes(b"x")
+    assert training_seed(str(run)) == 3 and training_seed(str(run / "final" / "policy.zip")) == 3
+    assert training_seed(None) is None

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from mrsan.eval.budget import training_budget
+from mrsan.eval.budget import training_budget, training_seed
 from mrsan.run_info import git_info, write_atomic, write_json
 from mrsan.typed_config import ConfigError, from_mapping
 
@@ -104,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         "privileged": spec.privileged,
         "checkpoint": args.checkpoint,
         "training_budget": training_budget(args.checkpoint, policy),
+        "training_seed": training_seed(args.checkpoint),
         "config": suite.name,
         "config_path": str(args.config),
         "experiment": exp.name,

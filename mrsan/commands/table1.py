@@ -3,8 +3,10 @@
 For each configuration (``configs/env/<config>.yaml`` of the repository, wherever the
 command runs from) and each method it runs ``mrsan eval`` on the 500-case test suite into
 ``results/eval/<method>_<config>/``, using the shipped checkpoint
-``results/checkpoints/<file>_<config>.{zip,pt}`` for learned methods, or the user's own
-(``--checkpoint samarl=path/to/run``). A learned method without a checkpoint is skipped and
+``results/checkpoints/<file>_<config>.{zip,pt}`` for learned methods — and every further
+training seed shipped as ``<file>_<config>_s<K>.{zip,pt}``, evaluated into
+``results/eval/<method>_<config>_s<K>/`` (the table gives mean ± CI over the seeds) — or
+the user's own (``--checkpoint samarl=path/to/run``, which replaces the shipped seeds). A learned method without a checkpoint is skipped and
 its cells say "not trained yet"; nothing is ever retrained here. Finally ``mrsan table``
 writes ``results/table1.{md,csv,tex}``.
 
@@ -40,6 +42,18 @@ def shipped_checkpoint(folder: Path, stem: str, config: str) -> Path | None:
         if path.is_file():
             return path
     return None
+
+
+def shipped_seeds(folder: Path, stem: str, config: str) -> list[tuple[str, Path]]:
+    """(folder suffix, checkpoint) of every shipped seed of a cell: ``("", <stem>_<config>.zip)``
+    first, then ``("_s<K>", <stem>_<config>_s<K>.zip)`` in the order of K."""
+    found = [("", p)] if (p := shipped_checkpoint(folder, stem, config)) else []
+    extra = {}
+    for path in folder.glob(f"{stem}_{config}_s*"):
+        k = path.stem[len(f"{stem}_{config}_s"):]
+        if k.isdigit() and path.suffix in CHECKPOINT_SUFFIXES and path.is_file():
+            extra.setdefault(int(k), path)
+    return found + [(f"_s{k}", extra[k]) for k in sorted(extra)]
 
 
 def _repo_path(*parts: str) -> str:
@@ -124,34 +138,37 @@ def run(args: argparse.Namespace) -> int:
         config_file = configs / f"{config}.yaml"
         for method in METHODS:
             stem = METHODS[method]
-            folder = Path(args.eval_dir) / f"{method}_{config}"
-            ckpt = None
+            seeds: list[tuple[str, Path | None]] = [("", None)]
             if stem is not None:
                 given = overrides.get((method, config))
-                ckpt = checkpoint_file(given) if given else shipped_checkpoint(Path(args.checkpoints), stem, config)
-                if ckpt is None:
+                seeds = ([("", checkpoint_file(given))] if given
+                         else shipped_seeds(Path(args.checkpoints), stem, config))
+                if not seeds:
                     print(f"{method} on {config}: no checkpoint in {args.checkpoints} -> not trained yet")
                     continue
-            key = cell_key(method, config_file, args.episodes, ckpt)
-            if cached(folder, key) and not (args.fresh and method in methods):
-                print(f"{method} on {config}: cached ({folder}; same checkpoint, suite and code)")
+            for suffix, ckpt in seeds:
+                name = f"{method} on {config}" + (f" (seed file {ckpt.name})" if suffix else "")
+                folder = Path(args.eval_dir) / f"{method}_{config}{suffix}"
+                key = cell_key(method, config_file, args.episodes, ckpt)
+                if cached(folder, key) and not (args.fresh and method in methods):
+                    print(f"{name}: cached ({folder}; same checkpoint, suite and code)")
+                    cells.append(folder)
+                    continue
+                if method not in methods:
+                    if folder.is_dir():
+                        print(f"{name}: {folder} is stale (other checkpoint, suite or code) and "
+                              "is left out; add it to --methods to re-evaluate")
+                    continue
+                cmd = ["eval", "--method", method, "--config", str(config_file), "--episodes",
+                       str(args.episodes), "--workers", str(args.workers), "--out", str(folder)]
+                if ckpt is not None:
+                    cmd += ["--checkpoint", str(ckpt)]
+                (folder / CELL_FILE).unlink(missing_ok=True)  # a half-done evaluation is never "cached"
+                code = cli(cmd)
+                if code:
+                    return code
+                write_json(folder / CELL_FILE, key)
                 cells.append(folder)
-                continue
-            if method not in methods:
-                if folder.is_dir():
-                    print(f"{method} on {config}: {folder} is stale (other checkpoint, suite or code) and "
-                          "is left out; add it to --methods to re-evaluate")
-                continue
-            cmd = ["eval", "--method", method, "--config", str(config_file), "--episodes", str(args.episodes),
-                   "--workers", str(args.workers), "--out", str(folder)]
-            if ckpt is not None:
-                cmd += ["--checkpoint", str(ckpt)]
-            (folder / CELL_FILE).unlink(missing_ok=True)  # a half-done evaluation is never "cached"
-            code = cli(cmd)
-            if code:
-                return code
-            write_json(folder / CELL_FILE, key)
-            cells.append(folder)
     if not cells:
         raise ValueError("nothing was evaluated")
     return cli(["table", *map(str, cells), "--out", args.out])

@@ -1,8 +1,9 @@
-"""The training budget (environment steps) recorded behind a checkpoint, for tables and run.json."""
+"""The training budget (environment steps) and seed recorded behind a checkpoint, for tables and run.json."""
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -42,3 +43,32 @@ def training_budget(checkpoint: str | None, policy: Any = None) -> dict[str, Any
                     if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0:
                         return {"env_steps": int(v), "source": str(cand)}
     return None
+
+
+def training_seed(checkpoint: str | None) -> int | None:
+    """The training seed behind a checkpoint, if recorded (None: unknown, e.g. a baseline).
+
+    Looked up, first hit wins: ``seed`` in the checkpoint's metadata ``<checkpoint>.json``
+    (written by ``mrsan train`` since seeds enter the tables); ``train.seed`` in the run
+    folder's ``config.yaml`` when the checkpoint lies in a run folder (``final/policy.zip``);
+    a ``_s<K>`` suffix of the file name (``samarl_fov90_h10_r3_s1.zip``).
+    """
+    if not checkpoint:
+        return None
+    ck = Path(checkpoint)
+    meta_file = ck.with_suffix(".json") if ck.is_file() else ck / "final" / "policy.json"
+    try:
+        meta = json.loads(meta_file.read_text())
+    except (OSError, ValueError):
+        meta = {}
+    if isinstance(meta.get("seed"), int) and not isinstance(meta.get("seed"), bool):
+        return int(meta["seed"])
+    run_dir = ck if ck.is_dir() else ck.parent.parent if ck.parent.name == "final" else None
+    if run_dir is not None and (run_dir / "config.yaml").is_file():
+        import yaml
+
+        seed = (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("train", {}).get("seed")
+        if isinstance(seed, int):
+            return seed
+    match = re.search(r"_s(\d+)$", ck.stem)
+    return int(match.group(1)) if match else None

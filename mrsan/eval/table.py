@@ -8,6 +8,11 @@ method × configuration — with the paper's value beside ours in every cell, th
 metrics with 95 % CIs, and footnotes on privileged rows and training budgets. A method
 with no evaluation shows "not trained yet" (learned methods) or "not evaluated yet"
 (ORCA): never a number we did not measure.
+
+Several folders of one (method, configuration) whose checkpoints come from different
+training seeds (``run.json``'s ``training_seed``) are seeds of one cell: the main table
+gives their mean ± 95 % CI over seeds (Student t, :mod:`mrsan.eval.stats`) and the number
+of seeds; the raw metrics keep one row per seed with its CI over test cases.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from typing import Any
 from mrsan.env.config import TABLE1_SETTINGS
 from mrsan.eval import registry
 from mrsan.eval.metrics import SOCIAL_LABEL
+from mrsan.eval.stats import seed_mean_ci
 
 # --- the paper's Table I (SPEC §8): reference data, the one place it lives ----------
 PAPER_CONFIGS = ("fov90_h10_r3", "fov90_h10_r5", "fov360_h10_r5")
@@ -65,16 +71,31 @@ class Entry:
     def social(self) -> dict[str, Any]:
         return self.summary.get("social_score", {})
 
+    @property
+    def seed(self) -> int | None:
+        """Training seed of the evaluated checkpoint (None: a baseline, or not recorded)."""
+        if "training_seed" in self.run:
+            return self.run["training_seed"]
+        from mrsan.eval.budget import training_seed
+
+        return training_seed(self.run.get("checkpoint"))
+
 
 @dataclass
 class Table:
-    entries: dict[tuple[str, str], Entry] = field(default_factory=dict)
+    #: (method, configuration) -> its evaluations, one per training seed, in seed order
+    entries: dict[tuple[str, str], list[Entry]] = field(default_factory=dict)
     methods: list[str] = field(default_factory=list)
     configs: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
 
     def get(self, method: str, config: str) -> Entry | None:
-        return self.entries.get((method, config))
+        """The first seed's evaluation (None: not evaluated)."""
+        seeds = self.entries.get((method, config))
+        return seeds[0] if seeds else None
+
+    def seeds(self, method: str, config: str) -> list[Entry]:
+        return self.entries.get((method, config), [])
 
 
 def load_entry(folder: str | Path) -> Entry:
@@ -92,10 +113,14 @@ def build_table(folders: list[str | Path]) -> Table:
     t = Table()
     for f in folders:
         e = load_entry(f)
-        key = (e.method, e.config)
-        if key in t.entries:
-            t.warnings.append(f"{e.method} on {e.config}: {f} replaces {t.entries[key].folder}")
-        t.entries[key] = e
+        seeds = t.entries.setdefault((e.method, e.config), [])
+        same = [old for old in seeds if old.seed == e.seed]
+        for old in same:  # the same seed twice (or two of unknown seed): the later folder wins
+            t.warnings.append(f"{e.method} on {e.config}: {f} replaces {old.folder}")
+            seeds.remove(old)
+        seeds.append(e)
+    for seeds in t.entries.values():
+        seeds.sort(key=lambda e: (e.seed is None, e.seed if e.seed is not None else 0))
     extra_m = sorted({m for m, _ in t.entries} - set(TABLE_METHODS))
     t.methods = list(TABLE_METHODS) + extra_m
     extra_c = sorted({c for _, c in t.entries} - set(TABLE1_SETTINGS))
@@ -139,6 +164,22 @@ def ours(entry: Entry | None, key: str) -> float | None:
     return 100.0 * v if key == "success_rate" else float(v)
 
 
+def over_seeds(entries: list[Entry], key: str) -> dict[str, Any] | None:
+    """Mean and 95 % CI over the seeds of one cell (``seed_mean_ci``), in the table's unit."""
+    values = [v for v in (ours(e, key) for e in entries) if v is not None]
+    return seed_mean_ci(values) if values else None
+
+
+def seed_text(entries: list[Entry], key: str) -> str:
+    """"63.0" for one seed; "59.5 ± 8.9 (2)" — mean ± 95 % CI half-width (seeds) — for several."""
+    agg = over_seeds(entries, key)
+    if agg is None:
+        return "—"
+    if agg["n"] == 1:
+        return _f(agg["mean"])
+    return f"{_f(agg['mean'])} ± {_f(agg['half_width'])} ({agg['n']})"
+
+
 def _f(x: float | None, digits: int = 1) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
 
@@ -167,6 +208,9 @@ def footnotes(table: Table) -> list[str]:
         "the paper's exact formula was never published, so its numbers are not 1:1 comparable.",
         "† privileged reference row (perception: full): robots see every agent within sensor "
         "range regardless of FOV (SPEC §6). The paper has no such row.",
+        "A cell with several training seeds shows mean ± 95 % CI over the seeds (Student t) and, "
+        "in parentheses, the number of seeds; a cell without shows its one checkpoint's value "
+        "(its CI over test cases is in the raw metrics, one row per seed).",
     ]
     for m in table.methods:
         if _learned(m):
@@ -180,8 +224,8 @@ def footnotes(table: Table) -> list[str]:
 def _main_cells(table: Table, method: str, key: str) -> list[str]:
     cells = []
     for c in PAPER_CONFIGS:
-        e = table.get(method, c)
-        mine = missing_text(method) if e is None else _f(ours(e, key))
+        seeds = table.seeds(method, c)
+        mine = seed_text(seeds, key) if seeds else missing_text(method)
         p = paper_value(method, c, key)
         cells.append(f"{mine} / {p if p is not None else '—'}")
     return cells
@@ -211,27 +255,28 @@ def table_markdown(table: Table) -> str:
     lines += [""] + [f"{i + 1}. {n}" for i, n in enumerate(footnotes(table))]
     # raw metrics
     lines += ["", "## Raw metrics (value [95 % bootstrap CI])", "",
-              "| Method | Config | Episodes | Success % | Coll. human % | Coll. robot % | Timeout % | "
+              "| Method | Config | Seed | Episodes | Success % | Coll. human % | Coll. robot % | Timeout % | "
               "Nav time s | Path length m | Min dist m | Discomfort % | Jerk m/s³ | "
-              f"{SOCIAL_LABEL} |", "|---" * 13 + "|"]
+              f"{SOCIAL_LABEL} |", "|---" * 14 + "|"]
     for m in table.methods:
         for c in table.configs:
-            e = table.get(m, c)
-            if e is None:
-                continue
-            cells = [_ci_text(e.metric(k), pct=e.metric(k).get("unit") == "fraction") for k in RAW_METRICS]
-            s = e.social
-            sc = "—" if s.get("value") is None else (f"{_f(s['value'])} [{_f(s.get('ci_low'))}, "
-                                                      f"{_f(s.get('ci_high'))}]")
-            lines.append(f"| {_label(m)} | {c} | {e.summary.get('episodes', '?')} | " + " | ".join(cells)
-                         + f" | {sc} |")
+            for e in table.seeds(m, c):
+                cells = [_ci_text(e.metric(k), pct=e.metric(k).get("unit") == "fraction") for k in RAW_METRICS]
+                s = e.social
+                sc = "—" if s.get("value") is None else (f"{_f(s['value'])} [{_f(s.get('ci_low'))}, "
+                                                          f"{_f(s.get('ci_high'))}]")
+                seed = "—" if e.seed is None else str(e.seed)
+                lines.append(f"| {_label(m)} | {c} | {seed} | {e.summary.get('episodes', '?')} | "
+                             + " | ".join(cells) + f" | {sc} |")
     return "\n".join(lines) + "\n"
 
 
-CSV_FIELDS = ["method", "label", "config", "status", "episodes", "folder", "checkpoint",
+CSV_FIELDS = ["method", "label", "config", "status", "training_seed", "episodes", "folder", "checkpoint",
               "training_env_steps", "success_rate", "success_rate_ci_low", "success_rate_ci_high",
               "paper_success_rate", "social_score", "social_score_ci_low", "social_score_ci_high",
-              "paper_social_score"]
+              "paper_social_score", "seeds", "success_rate_seed_mean", "success_rate_seed_ci_low",
+              "success_rate_seed_ci_high", "social_score_seed_mean", "social_score_seed_ci_low",
+              "social_score_seed_ci_high"]
 
 
 def table_csv(table: Table) -> str:
@@ -243,18 +288,26 @@ def table_csv(table: Table) -> str:
     w.writeheader()
     for m in table.methods:
         for c in table.configs:
-            e = table.get(m, c)
-            if e is None and (m not in TABLE_METHODS or c not in PAPER_CONFIGS):
+            seeds = table.seeds(m, c)
+            if not seeds and (m not in TABLE_METHODS or c not in PAPER_CONFIGS):
                 continue
-            row: dict[str, Any] = {"method": m, "label": _label(m), "config": c,
-                                   "paper_success_rate": paper_value(m, c, "success_rate"),
-                                   "paper_social_score": paper_value(m, c, "social_score")}
-            if e is None:
-                row["status"] = missing_text(m)
-            else:
+            base: dict[str, Any] = {"method": m, "label": _label(m), "config": c,
+                                    "paper_success_rate": paper_value(m, c, "success_rate"),
+                                    "paper_social_score": paper_value(m, c, "social_score")}
+            if not seeds:
+                w.writerow(base | {"status": missing_text(m)})
+                continue
+            base["seeds"] = len(seeds)
+            for key in ("success_rate", "social_score"):  # the same over-seeds values on every seed's row
+                agg = over_seeds(seeds, key) or {}
+                for suffix, src in (("mean", "mean"), ("ci_low", "ci_low"), ("ci_high", "ci_high")):
+                    v = agg.get(src)
+                    base[f"{key}_seed_{suffix}"] = None if v is None else round(v, 6)
+            for e in seeds:
+                row = dict(base)
                 b = e.run.get("training_budget") or {}
-                row.update(status="evaluated", episodes=e.summary.get("episodes"), folder=e.folder,
-                           checkpoint=e.run.get("checkpoint"), training_env_steps=b.get("env_steps"))
+                row.update(status="evaluated", training_seed=e.seed, episodes=e.summary.get("episodes"),
+                           folder=e.folder, checkpoint=e.run.get("checkpoint"), training_env_steps=b.get("env_steps"))
                 for k in RAW_METRICS:
                     mm = e.metric(k)
                     scale = 100.0 if mm.get("unit") == "fraction" else 1.0
@@ -265,21 +318,21 @@ def table_csv(table: Table) -> str:
                 for suffix, src in (("", "value"), ("_ci_low", "ci_low"), ("_ci_high", "ci_high")):
                     v = s.get(src)
                     row["social_score" + suffix] = None if v is None else round(v, 6)
-            w.writerow(row)
+                w.writerow(row)
     return buf.getvalue()
 
 
 def _tex(s: str) -> str:
     return (s.replace("\\", "\\textbackslash{}").replace("&", "\\&").replace("%", "\\%")
             .replace("_", "\\_").replace("#", "\\#").replace("°", "$^\\circ$").replace("†", "$^\\dagger$")
-            .replace("—", "--"))
+            .replace("—", "--").replace("±", "$\\pm$"))
 
 
 def table_latex(table: Table) -> str:
     def cell(m: str, c: str, key: str) -> str:
-        e = table.get(m, c)
+        seeds = table.seeds(m, c)
         p = paper_value(m, c, key)
-        mine = ("\\textit{" + missing_text(m) + "}") if e is None else _f(ours(e, key))
+        mine = ("\\textit{" + missing_text(m) + "}") if not seeds else _tex(seed_text(seeds, key))
         return f"{mine} ({p if p is not None else '--'})"
 
     lines = [

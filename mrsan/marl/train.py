@@ -232,7 +232,8 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     shutil.copy2(run.vecnorm, run.final / "vecnormalize.pkl")
     export_policy(model.policy, run.final / POLICY_FILE,
                   dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],
-                       env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
+                       seed=tc.seed, env_steps=state.env_steps,
+                       agent_steps=state.env_steps * exp.env.num_robots,
                        wall_s=round(state.wall_s, 1), git=provenance()["git"]))
     info = json.loads(run.run_json.read_text())
     info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
