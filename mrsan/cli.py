@@ -19,8 +19,9 @@ COMMANDS = {
     "train": ("mrsan.commands.train", "train or resume a method from an experiment YAML"),
     "eval": ("mrsan.commands.eval", "evaluate a method on a configuration's fixed test suite"),
     "table1": ("mrsan.commands.table1", "the main job: evaluate every method on Table I and build it"),
-    "table": ("mrsan.commands.table", "build Table I from evaluation folders"),
-    "plot": ("mrsan.commands.plot", "figures: trajectories of one test case under several methods"),
+    "table": ("mrsan.commands.table", "build Table I from evaluation folders or a sweep folder"),
+    "sweep": ("mrsan.commands.sweep", "train and evaluate a grid of runs (local process pool or Ray)"),
+    "plot": ("mrsan.commands.plot", "figures: trajectories of one test case, learning curves with seed CIs"),
 }
 
 

@@ -36,28 +36,33 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-#: sources that cannot change an evaluation's numbers: the CLI, benchmarks, plots, table
-#: rendering and seed statistics, and the training-only modules that ``mrsan eval`` never
-#: imports (tests/test_run_info.py checks that for every kind of method)
-NOT_RESULT_CODE = ("mrsan/cli.py", "mrsan/commands/", "mrsan/bench/", "mrsan/eval/curves.py",
-                   "mrsan/eval/plots.py", "mrsan/eval/table.py", "mrsan/eval/stats.py",
-                   "mrsan/marl/mappo.py", "mrsan/marl/train.py", "mrsan/marl/train_config.py",
-                   "mrsan/marl/callbacks.py", "mrsan/marl/vec.py", "mrsan/marl/supersuit_vec.py",
-                   "mrsan/marl/validation.py", "baselines/cadrl_train.py")
+#: the sources that decide an evaluation's numbers: everything ``mrsan eval`` runs for every
+#: kind of method (simulator, env, models, the policy loader, the evaluation harness, the
+#: baselines). The CLI entry points, training, benchmarks, sweeps, plots and tables are not
+#: in it, so changing them keeps cached evaluations valid. tests/test_table1_cmd.py checks
+#: that every module an evaluation imports is listed here (or is a CLI entry point).
+RESULT_CODE = ("mrsan/__init__.py", "mrsan/sim/", "mrsan/env/", "mrsan/models/", "mrsan/experiment.py",
+               "mrsan/typed_config.py", "mrsan/run_info.py", "mrsan/marl/__init__.py",
+               "mrsan/marl/checkpoint.py", "mrsan/marl/policies.py", "mrsan/eval/__init__.py",
+               "mrsan/eval/budget.py", "mrsan/eval/learned.py", "mrsan/eval/metrics.py", "mrsan/eval/policy.py",
+               "mrsan/eval/registry.py", "mrsan/eval/runner.py", "mrsan/eval/suites.py", "baselines/__init__.py",
+               "baselines/cadrl.py", "baselines/orca.py")
+#: entry points an evaluation passes through that are not hashed (argument parsing, printing)
+ENTRY_POINTS = ("mrsan/cli.py", "mrsan/commands/")
 
 
 def code_version() -> str:
-    """Hash of the Python sources that decide results (``mrsan/``, ``baselines/``).
+    """Hash of the Python sources that decide results (:data:`RESULT_CODE`).
 
-    Unlike the git hash it ignores docs, configs, result files and the modules of
-    ``NOT_RESULT_CODE``, so a commit that only touches those keeps cached evaluations valid.
+    Unlike the git hash it ignores docs, configs, result files and every module outside
+    ``RESULT_CODE``, so a commit that only touches those keeps cached evaluations valid.
     """
     root = PACKAGE_ROOT
     h = hashlib.sha256()
     for pkg in ("mrsan", "baselines"):
         for f in sorted((root / pkg).rglob("*.py")):
             rel = f.relative_to(root).as_posix()
-            if rel.startswith(NOT_RESULT_CODE):
+            if not rel.startswith(RESULT_CODE):
                 continue
             h.update(rel.encode())
             h.update(f.read_bytes())

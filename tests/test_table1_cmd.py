@@ -58,10 +58,10 @@ def test_table1_rejects_bad_checkpoint_overrides(tmp_path):
         assert done.returncode == 2 and msg in done.stderr and done.stderr.count("\n") == 1, done.stderr
 
 
-def test_evaluation_never_imports_the_modules_left_out_of_the_code_version(tmp_path):
-    """``code_version`` skips NOT_RESULT_CODE; that is sound only if ``mrsan eval`` of every kind
-    of method (ORCA, CADRL, transformer and SRNN checkpoints) never runs those files."""
-    from mrsan.run_info import NOT_RESULT_CODE
+def test_every_module_an_evaluation_runs_is_in_the_code_version(tmp_path):
+    """``code_version`` hashes RESULT_CODE only; that is sound only if ``mrsan eval`` of every kind
+    of method (ORCA, CADRL, transformer and SRNN checkpoints) runs no other file of the package."""
+    from mrsan.run_info import ENTRY_POINTS, RESULT_CODE
 
     ck = ROOT / "results" / "checkpoints"
     runs = [("orca", None), ("cadrl", ck / "cadrl_fov90_h10_r3.pt"), ("samarl", ck / "samarl_fov90_h10_r3.zip"),
@@ -79,9 +79,8 @@ def test_evaluation_never_imports_the_modules_left_out_of_the_code_version(tmp_p
     assert done.returncode == 0, done.stderr[-3000:]
     loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in done.stdout.split("\n") if f.endswith(".py")}
     assert "mrsan/models/srnn.py" in loaded and "baselines/cadrl.py" in loaded  # all four kinds ran
-    entry_points = ("mrsan/cli.py", "mrsan/commands/")
-    leaked = sorted(f for f in loaded if f.startswith(NOT_RESULT_CODE) and not f.startswith(entry_points))
-    assert not leaked, f"evaluation imports modules left out of code_version: {leaked}"
+    unhashed = sorted(f for f in loaded if not f.startswith(RESULT_CODE + ENTRY_POINTS))
+    assert not unhashed, f"evaluation runs modules that code_version does not hash (add them to RESULT_CODE): {unhashed}"
 
 
 def test_every_shipped_seed_of_a_cell_is_found_and_knows_its_training_seed(tmp_path):

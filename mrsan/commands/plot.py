@@ -7,7 +7,8 @@
   (``fig.gif``).
 
 * ``mrsan plot curves RUN_DIR... --out curves.png``: validation success rate and return
-  against env steps (paper Fig. 3), mean ± 95 % CI across seeds.
+  against env steps (paper Fig. 3), mean ± 95 % CI across seeds. A sweep folder gives one
+  row per configuration with one band per method.
 
 Adding a kind: write ``_add_<kind>(sub)`` that creates its parser with
 ``set_defaults(_plot=<function taking args>)`` and call it in :func:`add_arguments`.
@@ -81,17 +82,39 @@ def _add_trajectories(sub) -> None:
     p.set_defaults(_plot=_trajectories)
 
 
+def curve_rows(dirs: list[str]) -> list[str] | dict[str, list[str]]:
+    """Run folders as given, or — when a sweep folder is among them — one row per configuration,
+    each sweep cell's training run in the group of its method (and variant)."""
+    from mrsan.sweep.run import is_sweep, sweep_cells
+
+    if not any(is_sweep(d) for d in dirs):
+        return dirs
+    rows: dict[str, list[str]] = {}
+    for d in dirs:
+        if not is_sweep(d):
+            rows.setdefault("other runs", []).append(d)
+            continue
+        for c in sweep_cells(d):
+            train = Path(c["folder"]) / "train"
+            if (train / "curve.csv").is_file() and len((train / "curve.csv").read_text().splitlines()) > 1:
+                rows.setdefault(c["config"], []).append(f"{c['group']}={train}")
+    if not rows:
+        raise ValueError(f"no training curve yet in {', '.join(dirs)}")
+    return rows
+
+
 def _curves(args: argparse.Namespace) -> int:
     from mrsan.eval.curves import curves_figure
 
-    print(f"wrote {curves_figure(args.runs, args.out)}")
+    print(f"wrote {curves_figure(curve_rows(args.runs), args.out)}")
     return 0
 
 
 def _add_curves(sub) -> None:
     p = sub.add_parser("curves", help="learning curves of training runs (paper Fig. 3)")
-    p.add_argument("runs", nargs="+", help="training run folders (same experiment name = seeds); "
-                   "LABEL=DIR puts a run into the group LABEL")
+    p.add_argument("runs", nargs="+", help="training run folders (same experiment name = seeds; "
+                   "LABEL=DIR puts a run into the group LABEL), or `mrsan sweep` folders (one row per "
+                   "configuration, one group per method)")
     p.add_argument("--out", required=True, help="figure path (.png, .pdf, ...)")
     p.set_defaults(_plot=_curves)
 

@@ -34,7 +34,7 @@ def load_run(path: str | Path) -> Run:
     """A run folder; ``LABEL=DIR`` names its group ``LABEL`` (default: the run's name)."""
     label = None
     if isinstance(path, str) and "=" in path and not Path(path).exists():
-        label, path = path.split("=", 1)
+        label, path = path.rsplit("=", 1)  # a label may hold "=" (a sweep variant), a path not
     path = Path(path)
     curve_file = path / "curve.csv"
     if not curve_file.is_file():
@@ -70,24 +70,33 @@ def group_curves(runs: list[Run], metric: str, points: int = 100) -> dict[str, d
     return out
 
 
-def curves_figure(run_dirs: list[str | Path], out: str | Path) -> Path:
-    runs = [load_run(p) for p in run_dirs]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
-    for ax, metric, label in ((axes[0], "success_rate", "validation success rate"),
-                              (axes[1], "collision_rate", "validation collision rate"),
-                              (axes[2], "mean_return", "validation return per robot")):
-        for name, g in group_curves(runs, metric).items():
-            seeds = f"{g['n']} seeds, 95% CI" if g["n"] > 1 else "1 seed"
-            line, = ax.plot(g["x"], g["mean"], label=f"{name} ({seeds})")
-            if g["n"] > 1:
-                ax.fill_between(g["x"], g["lo"], g["hi"], color=line.get_color(), alpha=0.2)
-        ax.set_xlabel("environment steps")
-        ax.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter(sep=""))  # 200k, 1M: no overlap
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylim(-0.02, 1.02)
-    axes[1].set_ylim(-0.02, 1.02)
-    axes[0].legend(fontsize=8, loc="best")
+def curves_figure(run_dirs: list[str | Path] | dict[str, list[str | Path]], out: str | Path) -> Path:
+    """Success, collision rate and return against env steps, mean ± 95 % CI over seeds.
+
+    ``run_dirs``: run folders (``LABEL=DIR`` names a run's group), drawn as one row; or
+    ``{row title: run folders}``, one row each (e.g. one per Table I configuration).
+    """
+    rows = run_dirs if isinstance(run_dirs, dict) else {"": run_dirs}
+    fig, axes = plt.subplots(len(rows), 3, figsize=(14, 3.8 * len(rows)), squeeze=False)
+    for (title, dirs), row_axes in zip(rows.items(), axes):
+        runs = [load_run(p) for p in dirs]
+        for ax, metric, label in ((row_axes[0], "success_rate", "validation success rate"),
+                                  (row_axes[1], "collision_rate", "validation collision rate"),
+                                  (row_axes[2], "mean_return", "validation return per robot")):
+            for name, g in group_curves(runs, metric).items():
+                seeds = f"{g['n']} seeds, 95% CI" if g["n"] > 1 else "1 seed"
+                line, = ax.plot(g["x"], g["mean"], label=f"{name} ({seeds})")
+                if g["n"] > 1:
+                    ax.fill_between(g["x"], g["lo"], g["hi"], color=line.get_color(), alpha=0.2)
+            ax.set_xlabel("environment steps")
+            ax.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter(sep=""))  # 200k, 1M: no overlap
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+            if title:
+                ax.set_title(title, fontsize=10)
+        row_axes[0].set_ylim(-0.02, 1.02)
+        row_axes[1].set_ylim(-0.02, 1.02)
+        row_axes[0].legend(fontsize=8, loc="best")
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -88,6 +88,20 @@ class Table:
     methods: list[str] = field(default_factory=list)
     configs: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    #: False: the paper's layout (its five methods and three columns, "not trained yet" where
+    #: missing); True: only the rows and columns that have evaluations (a sweep's table)
+    only_present: bool = False
+
+    def main_configs(self) -> list[str]:
+        if not self.only_present:
+            return list(PAPER_CONFIGS)
+        return [c for c in self.configs if any(self.seeds(m, c) for m in self.methods)]
+
+    def main_methods(self) -> list[str]:
+        cols = self.main_configs()
+        if not self.only_present:
+            return [m for m in self.methods if m in TABLE_METHODS or any(self.get(m, c) for c in cols)]
+        return [m for m in self.methods if any(self.seeds(m, c) for c in cols)]
 
     def get(self, method: str, config: str) -> Entry | None:
         """The first seed's evaluation (None: not evaluated)."""
@@ -98,7 +112,8 @@ class Table:
         return self.entries.get((method, config), [])
 
 
-def load_entry(folder: str | Path) -> Entry:
+def load_entry(folder: str | Path, method: str | None = None, config: str | None = None) -> Entry:
+    """An evaluation folder; ``method``/``config`` name its row/column instead of ``run.json``'s."""
     folder = Path(folder)
     run_path, sum_path = folder / "run.json", folder / "summary.json"
     for p in (run_path, sum_path):
@@ -106,13 +121,16 @@ def load_entry(folder: str | Path) -> Entry:
             raise FileNotFoundError(f"{p} does not exist; is {str(folder)!r} an `mrsan eval --out` folder?")
     run = json.loads(run_path.read_text())
     summary = json.loads(sum_path.read_text())
-    return Entry(str(run["method"]), str(run["config"]), str(folder), run, summary)
+    return Entry(str(method or run["method"]), str(config or run["config"]), str(folder), run, summary)
 
 
-def build_table(folders: list[str | Path]) -> Table:
-    t = Table()
+def build_table(folders: list[str | Path], labels: dict[str, tuple[str, str]] | None = None,
+                only_present: bool = False) -> Table:
+    """Table from evaluation folders; ``labels`` maps a folder to its (row, column) (default: its
+    method and configuration)."""
+    t = Table(only_present=only_present)
     for f in folders:
-        e = load_entry(f)
+        e = load_entry(f, *(labels or {}).get(str(f), (None, None)))
         seeds = t.entries.setdefault((e.method, e.config), [])
         same = [old for old in seeds if old.seed == e.seed]
         for old in same:  # the same seed twice (or two of unknown seed): the later folder wins
@@ -212,18 +230,18 @@ def footnotes(table: Table) -> list[str]:
         "in parentheses, the number of seeds; a cell without shows its one checkpoint's value "
         "(its CI over test cases is in the raw metrics, one row per seed).",
     ]
-    for m in table.methods:
+    for m in table.main_methods():
         if _learned(m):
             notes.append(f"Training budget, {_label(m).rstrip('†')}: {budget_text(table, m)}.")
     extra = [c for c in table.configs if c not in PAPER_CONFIGS]
-    if extra:
+    if extra and not table.only_present:
         notes.append("Configurations outside Table I (raw metrics only): " + ", ".join(extra) + ".")
     return notes
 
 
 def _main_cells(table: Table, method: str, key: str) -> list[str]:
     cells = []
-    for c in PAPER_CONFIGS:
+    for c in table.main_configs():
         seeds = table.seeds(method, c)
         mine = seed_text(seeds, key) if seeds else missing_text(method)
         p = paper_value(method, c, key)
@@ -242,14 +260,12 @@ def _ci_text(m: dict[str, Any], pct: bool) -> str:
 
 # ------------------------------------------------------------------ renderers
 def table_markdown(table: Table) -> str:
-    heads = [f"{CONFIG_HEADERS[c][0]} {CONFIG_HEADERS[c][1]}" for c in PAPER_CONFIGS]
+    heads = [" ".join(CONFIG_HEADERS.get(c, (c, ""))).strip() for c in table.main_configs()]
     lines = ["# Table I: success rate and MR-SAN social score", "",
              "| Method | " + " | ".join(f"SR {h}" for h in heads) + " | "
              + " | ".join(f"F_SC {h}" for h in heads) + " |",
              "|---" * (1 + 2 * len(heads)) + "|"]
-    for m in table.methods:
-        if m not in TABLE_METHODS and not any(table.get(m, c) for c in PAPER_CONFIGS):
-            continue
+    for m in table.main_methods():
         lines.append(f"| {_label(m)} | " + " | ".join(_main_cells(table, m, "success_rate")) + " | "
                      + " | ".join(_main_cells(table, m, "social_score")) + " |")
     lines += [""] + [f"{i + 1}. {n}" for i, n in enumerate(footnotes(table))]
@@ -289,7 +305,7 @@ def table_csv(table: Table) -> str:
     for m in table.methods:
         for c in table.configs:
             seeds = table.seeds(m, c)
-            if not seeds and (m not in TABLE_METHODS or c not in PAPER_CONFIGS):
+            if not seeds and (table.only_present or m not in TABLE_METHODS or c not in PAPER_CONFIGS):
                 continue
             base: dict[str, Any] = {"method": m, "label": _label(m), "config": c,
                                     "paper_success_rate": paper_value(m, c, "success_rate"),
@@ -335,25 +351,25 @@ def table_latex(table: Table) -> str:
         mine = ("\\textit{" + missing_text(m) + "}") if not seeds else _tex(seed_text(seeds, key))
         return f"{mine} ({p if p is not None else '--'})"
 
+    cols = table.main_configs()
+    n = len(cols)
     lines = [
         "% Table I: ours (paper). Generated by `mrsan table`; F_SC is our reconstruction (SPEC 7).",
         "\\begin{table}[h]", "\\centering", "\\caption{Simulation results: ours (paper)}",
-        "\\begin{scriptsize}", "\\begin{tabular}{cccccccc}",
-        "\\hline & \\multicolumn{3}{c}{Success Rate} & & \\multicolumn{3}{c}{MR-SAN Social Score "
+        "\\begin{scriptsize}", "\\begin{tabular}{" + "c" * (2 * n + 2) + "}",
+        f"\\hline & \\multicolumn{{{n}}}{{c}}{{Success Rate}} & & \\multicolumn{{{n}}}{{c}}{{MR-SAN Social Score "
         "(reconstruction)} \\\\",
-        "\\cline{2-4} \\cline{6-8} Methods & \\multicolumn{3}{c}{FOV\\&Human\\&Robot} & & "
-        "\\multicolumn{3}{c}{FOV\\&Human\\&Robot} \\\\",
-        "& " + " & ".join(_tex(CONFIG_HEADERS[c][0]) for c in PAPER_CONFIGS) + " & & "
-        + " & ".join(_tex(CONFIG_HEADERS[c][0]) for c in PAPER_CONFIGS) + " \\\\",
-        "& " + " & ".join(_tex(CONFIG_HEADERS[c][1]) for c in PAPER_CONFIGS) + " & & "
-        + " & ".join(_tex(CONFIG_HEADERS[c][1]) for c in PAPER_CONFIGS) + " \\\\",
+        f"\\cline{{2-{n + 1}}} \\cline{{{n + 3}-{2 * n + 2}}} Methods & \\multicolumn{{{n}}}{{c}}{{FOV\\&Human\\&Robot}} & & "
+        f"\\multicolumn{{{n}}}{{c}}{{FOV\\&Human\\&Robot}} \\\\",
+        "& " + " & ".join(_tex(CONFIG_HEADERS.get(c, (c, ""))[0]) for c in cols) + " & & "
+        + " & ".join(_tex(CONFIG_HEADERS.get(c, (c, ""))[0]) for c in cols) + " \\\\",
+        "& " + " & ".join(_tex(CONFIG_HEADERS.get(c, (c, ""))[1]) for c in cols) + " & & "
+        + " & ".join(_tex(CONFIG_HEADERS.get(c, (c, ""))[1]) for c in cols) + " \\\\",
         "\\hline",
     ]
-    for m in table.methods:
-        if m not in TABLE_METHODS and not any(table.get(m, c) for c in PAPER_CONFIGS):
-            continue
-        lines.append(_tex(_label(m)) + " & " + " & ".join(cell(m, c, "success_rate") for c in PAPER_CONFIGS)
-                     + " & & " + " & ".join(cell(m, c, "social_score") for c in PAPER_CONFIGS) + " \\\\")
+    for m in table.main_methods():
+        lines.append(_tex(_label(m)) + " & " + " & ".join(cell(m, c, "success_rate") for c in cols)
+                     + " & & " + " & ".join(cell(m, c, "social_score") for c in cols) + " \\\\")
     lines += ["\\hline", "\\end{tabular}", "\\end{scriptsize}", "\\label{table:ours}", "\\end{table}"]
     lines += ["% " + n for n in footnotes(table)]
     return "\n".join(lines) + "\n"

@@ -1,0 +1,53 @@
+"""``mrsan sweep GRID.yaml [--backend local|ray] [--address ADDR] [--max-parallel K]``: a grid of runs.
+
+Every cell of the grid file (methods × configurations × seeds × hyperparameter lists, see
+:mod:`mrsan.sweep.grid`) is one ``mrsan train`` run followed by its ``mrsan eval`` on the
+test suite, in ``<out>/<cell>/``. Rerunning the command skips finished cells and resumes the
+others. Read the results with ``mrsan table OUT`` and ``mrsan plot curves OUT``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("grid", help="grid file (configs/sweeps/*.yaml)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local: a process pool on this machine (default); ray: one Ray task per cell")
+    p.add_argument("--address", default=None,
+                   help="ray: a running cluster ('auto' or HOST:PORT); default: a local Ray instance")
+    p.add_argument("--max-parallel", type=int, default=None,
+                   help="cells at once (default: local CPUs - 1; ray: the cluster's CPUs per cell)")
+    p.add_argument("--retries", type=int, default=2, help="attempts after a failure or a dead worker (default 2)")
+    p.add_argument("--seeds", default=None, help="comma-separated seeds, replacing the grid file's (e.g. 0,1,2)")
+    p.add_argument("--out", default=None, help="sweep folder (default runs/sweeps/<grid name>)")
+
+
+def _seeds(text: str | None) -> list[int] | None:
+    if text is None:
+        return None
+    try:
+        seeds = [int(s) for s in text.replace(" ", ",").split(",") if s]
+    except ValueError:
+        raise ValueError(f"--seeds {text!r} must be comma-separated integers, e.g. 0,1,2") from None
+    if not seeds:
+        raise ValueError("--seeds names no seed")
+    return seeds
+
+
+def run(args: argparse.Namespace) -> int:
+    from mrsan.sweep.run import run_sweep, sweep_folder
+
+    if args.max_parallel is not None and args.max_parallel < 1:
+        raise ValueError(f"--max-parallel {args.max_parallel} must be >= 1")
+    if args.retries < 0:
+        raise ValueError(f"--retries {args.retries} must be >= 0")
+    outcome = run_sweep(args.grid, out=args.out, backend=args.backend, address=args.address,
+                        max_parallel=args.max_parallel, retries=args.retries, seeds=_seeds(args.seeds))
+    failed = sorted(n for n, s in outcome.items() if s != "done")
+    folder = sweep_folder(args.grid, args.out)
+    print(f"sweep {folder}: {len(outcome) - len(failed)} of {len(outcome)} cells done"
+          + (f"; failed: {', '.join(failed)} (see <cell>/error.txt; rerun to retry)" if failed else "")
+          + f"\nresults: mrsan table {folder}; curves: mrsan plot curves {folder} --out curves.png")
+    return 1 if failed else 0

@@ -1,0 +1,1 @@
+"""Experiment grids: methods × configurations × seeds × hyperparameters, run locally or on Ray."""

@@ -1,0 +1,199 @@
+"""One sweep cell on disk: its folder, its state, and running it (``mrsan train`` then ``mrsan eval``).
+
+A cell's folder ``<sweep>/<cell>/`` holds everything about it, so the sweep's state lives on
+disk and a killed driver loses nothing::
+
+    cell.json         the cell (method, configuration, seed, overrides, budget)
+    experiment.yaml   the resolved experiment file the trainer reads
+    train/            the ``mrsan train`` run folder (checkpoints, curve.csv, final/policy.zip)
+    eval/             the ``mrsan eval`` folder on the test suite (episodes.csv, summary.json)
+    done.json         written last, when the evaluation has finished: the cell is done
+    lock              pid and host of the process running the cell (stale when that pid is gone)
+    error.txt         the tail of the last failed attempt's output
+
+:func:`run_cell` is what a backend calls; it is idempotent: training resumes from its last
+checkpoint and a done cell returns at once. The commands run as child processes that get
+SIGTERM when their parent dies (Linux ``PR_SET_PDEATHSIG``), so killing a driver or a Ray
+worker never leaves a training process writing into a folder the next attempt uses.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from mrsan.run_info import write_json
+from mrsan.sweep.grid import Cell, write_cell
+
+DONE_FILE, CELL_FILE, LOCK_FILE, ERROR_FILE = "done.json", "cell.json", "lock", "error.txt"
+
+
+class CellFailed(RuntimeError):
+    """A cell's train or eval command exited with an error (the message has its output's tail)."""
+
+
+def is_done(folder: Path) -> bool:
+    return (folder / DONE_FILE).is_file() and (folder / "eval" / "summary.json").is_file()
+
+
+def env_steps_done(folder: Path) -> int:
+    """Environment steps trained so far (from the run's state file or its curve; 0 if none)."""
+    best = 0
+    state = folder / "train" / "checkpoints" / "last_state.json"
+    try:
+        best = int(json.loads(state.read_text()).get("env_steps", 0))
+    except (OSError, ValueError, TypeError):
+        pass
+    curve = folder / "train" / "curve.csv"
+    try:
+        last = curve.read_text().strip().splitlines()[-1].split(",")[0]
+        best = max(best, int(float(last)))
+    except (OSError, IndexError, ValueError):
+        pass
+    return best
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def holder(folder: Path) -> str | None:
+    """Who runs the cell now ('pid@host'), or None if nobody (no lock, or its process is gone)."""
+    try:
+        pid, host = (folder / LOCK_FILE).read_text().split()[:2]
+    except (OSError, ValueError):
+        return None
+    if host == socket.gethostname() and not _pid_alive(int(pid)):
+        return None
+    return f"{pid}@{host}"
+
+
+def die_with_parent() -> None:
+    """Ask Linux to SIGTERM this process when its parent dies (a no-op elsewhere)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _run(cmd: list[str], log: Path) -> None:
+    with open(log, "ab") as out:
+        out.write(f"\n$ {' '.join(cmd)}\n".encode())
+        out.flush()
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env,
+                                preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
+        try:
+            code = proc.wait()
+        except BaseException:
+            proc.terminate()
+            proc.wait()
+            raise
+    if code:
+        tail = log.read_text(errors="replace")[-2000:]
+        raise CellFailed(f"`{' '.join(cmd[2:])}` exited with {code}:\n{tail}")
+
+
+def prepare(cell: Cell, folder: Path) -> None:
+    """Write the cell's description and experiment file (checked, so a bad override fails here)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json(folder / CELL_FILE, {"name": cell.name, "method": cell.method, "config": cell.config,
+                                    "seed": cell.seed, "variant": cell.variant, "group": cell.group,
+                                    "experiment": str(cell.experiment), "overrides": cell.overrides,
+                                    "env_steps": cell.env_steps, "eval_episodes": cell.eval_episodes})
+    write_cell(cell, folder)
+
+
+def run_cell(cell_dict: dict[str, Any], folder: str, ship: str | None = None) -> dict[str, Any]:
+    """Train, then evaluate, one cell in ``folder`` (resuming whatever is there); returns done.json.
+
+    Takes plain data (``dataclasses.asdict(cell)``) so that it can run in a Ray worker.
+    """
+    cell = Cell(**{**cell_dict, "experiment": Path(cell_dict["experiment"])})
+    out = Path(folder)
+    if is_done(out):
+        return json.loads((out / DONE_FILE).read_text())
+    other = holder(out)
+    if other is not None and other != f"{os.getpid()}@{socket.gethostname()}":
+        raise CellFailed(f"{cell.name} is being run by {other}; not starting it twice")
+    prepare(cell, out)
+    (out / LOCK_FILE).write_text(f"{os.getpid()} {socket.gethostname()}\n")
+    started = time.time()
+    try:
+        py = [sys.executable, "-m", "mrsan.cli"]
+        train = py + ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
+                      "--no-progress"]
+        if cell.env_steps is not None:
+            train += ["--env-steps", str(cell.env_steps)]
+        _run(train, out / "train.log")
+        (out / "eval" / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
+        _run(py + ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
+                   str(_checkpoint(out / "train", cell.method)),
+                   "--episodes", str(cell.eval_episodes), "--workers", "1", "--out", str(out / "eval")],
+             out / "eval.log")
+        summary = json.loads((out / "eval" / "summary.json").read_text())
+        done = {"name": cell.name, "success_rate": summary["metrics"]["success_rate"]["value"],
+                "env_steps": env_steps_done(out), "wall_s": round(time.time() - started, 1),
+                "host": socket.gethostname()}
+        if ship:
+            done["shipped"] = ship_policy(cell, out, Path(ship))
+        write_json(out / DONE_FILE, done)
+        (out / ERROR_FILE).unlink(missing_ok=True)
+        return done
+    except CellFailed as err:
+        (out / ERROR_FILE).write_text(str(err) + "\n")
+        raise
+    finally:
+        (out / LOCK_FILE).unlink(missing_ok=True)
+
+
+def _checkpoint(train_dir: Path, method: str) -> Path:
+    """The trained policy file of a run folder (CADRL writes a ``.pt``; learned methods a run folder)."""
+    if method != "cadrl":
+        return train_dir
+    found = sorted(train_dir.glob("*.pt"))
+    if not found:
+        raise CellFailed(f"{train_dir} has no CADRL policy (.pt) after training")
+    return found[0]
+
+
+def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
+    """Copy the cell's policy to ``ship`` under the name ``mrsan table1`` looks for."""
+    stem = {"samarl": "samarl", "samarl-ppo": "samarl_ppo", "samarl-srnn": "samarl_srnn", "cadrl": "cadrl"}.get(
+        cell.method, cell.method.replace("-", "_"))
+    suffix = "" if cell.seed == 0 else f"_s{cell.seed}"
+    ship.mkdir(parents=True, exist_ok=True)
+    if cell.method == "cadrl":
+        src = _checkpoint(folder / "train", "cadrl")
+        dst = ship / f"{stem}_{cell.config}{suffix}.pt"
+        shutil.copy2(src, dst)
+    else:
+        src = folder / "train" / "final" / "policy.zip"
+        dst = ship / f"{stem}_{cell.config}{suffix}.zip"
+        shutil.copy2(src, dst)
+        shutil.copy2(src.with_suffix(".json"), dst.with_suffix(".json"))
+    return str(dst)
+
+
+def cell_args(cell: Cell) -> dict[str, Any]:
+    """A cell as plain data for :func:`run_cell` (picklable, JSON-able)."""
+    d = asdict(cell)
+    d["experiment"] = str(cell.experiment)
+    return d

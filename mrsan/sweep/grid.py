@@ -1,0 +1,173 @@
+"""Sweep grid files (``configs/sweeps/*.yaml``): methods × configurations × seeds × hyperparameters.
+
+A grid file names::
+
+    name: table1                      # the sweep; its folder defaults to runs/sweeps/<name>
+    methods: [samarl, samarl-srnn]    # experiment files <config_dir>/<method>_<config>.yaml
+    configs: [fov90_h10_r3]           #   ("-" in a method name becomes "_")
+    seeds: [0, 1, 2]
+    env_steps: 500000                 # training budget of every cell
+    eval_episodes: 500                # test-suite cases of each cell's evaluation
+    set: {ppo.n_epochs: 5}            # SECTION.KEY: value for every cell
+    grid: {ppo.minibatches: [4, 8]}   # SECTION.KEY: [values]: one cell per combination
+    ship: results/checkpoints         # optional: copy each finished policy there, named as
+                                      #   mrsan table1 expects (<file>_<config>[_s<K>].zip)
+
+Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
+folder ``<sweep>/<cell name>/``; :func:`expand` lists the cells (the first seed of every
+(method, configuration, variant) before any second seed) and :func:`write_cell` writes a
+cell's resolved experiment file.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mrsan.typed_config import ConfigError, from_mapping, load_yaml
+from mrsan.run_info import repository_root, write_atomic
+
+#: sections of an experiment file that ``set`` and ``grid`` may address
+OVERRIDABLE = ("env", "model", "ppo", "train", "cadrl", "eval")
+
+
+@dataclass(frozen=True)
+class GridFile:
+    name: str
+    methods: tuple[str, ...]
+    configs: tuple[str, ...]
+    seeds: tuple[int, ...] = (0,)
+    env_steps: int | None = None          # None: the experiment file's own budget
+    eval_episodes: int = 500
+    config_dir: str = "configs"           # relative to the grid file's repository (or absolute)
+    set: dict[str, Any] = field(default_factory=dict)
+    grid: dict[str, Any] = field(default_factory=dict)
+    ship: str | None = None
+    cpus_per_cell: float = 1.0            # Ray resources of one cell
+    gpus_per_cell: float = 0.0
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of the grid: what to train and evaluate, and where."""
+
+    name: str
+    method: str
+    config: str
+    seed: int
+    variant: dict[str, Any]               # this cell's values of the grid's hyperparameter lists
+    experiment: Path                      # the experiment file it starts from
+    overrides: dict[str, dict[str, Any]]  # section -> key -> value (set + variant)
+    env_steps: int | None
+    eval_episodes: int
+
+    @property
+    def group(self) -> str:
+        """The table row / curve group of the cell: the method, plus its variant if any."""
+        if not self.variant:
+            return self.method
+        return self.method + " (" + ", ".join(f"{k}={v}" for k, v in self.variant.items()) + ")"
+
+
+def _split_key(key: str, where: str) -> tuple[str, str]:
+    section, dot, name = str(key).partition(".")
+    if not dot or not name or section not in OVERRIDABLE:
+        raise ConfigError(f"{where}: key {key!r} must be SECTION.KEY with SECTION one of {', '.join(OVERRIDABLE)}")
+    return section, name
+
+
+def _slug(value: Any) -> str:
+    return re.sub(r"[^A-Za-z0-9.+-]+", "-", str(value)).strip("-")
+
+
+def load_grid(path: str | Path) -> GridFile:
+    """Validate a grid file (unknown keys, empty lists and malformed keys are one-line errors)."""
+    raw = load_yaml(path)
+    try:
+        grid = from_mapping(GridFile, raw, "")
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    for key in ("methods", "configs", "seeds"):
+        if not getattr(grid, key):
+            raise ConfigError(f"{path}: {key}: must list at least one entry")
+        if len(set(getattr(grid, key))) != len(getattr(grid, key)):
+            raise ConfigError(f"{path}: {key}: lists an entry twice: {list(getattr(grid, key))}")
+    for key in grid.set:
+        _split_key(key, f"{path}: set")
+    for key, values in grid.grid.items():
+        _split_key(key, f"{path}: grid")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{path}: grid: {key}: must be a non-empty list of values, got {values!r}")
+    if grid.env_steps is not None and grid.env_steps < 1:
+        raise ConfigError(f"{path}: env_steps={grid.env_steps} must be >= 1")
+    if grid.eval_episodes < 1:
+        raise ConfigError(f"{path}: eval_episodes={grid.eval_episodes} must be >= 1")
+    return grid
+
+
+def config_dir(grid: GridFile, grid_path: str | Path) -> Path:
+    """The experiment folder: absolute, or relative to the grid file's repository root."""
+    d = Path(grid.config_dir)
+    if d.is_absolute():
+        return d
+    here = Path(grid_path).resolve().parent
+    for root in (here, *here.parents):
+        if (root / d).is_dir() and (root / "pyproject.toml").is_file():
+            return root / d
+    return repository_root() / d
+
+
+def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
+    """Every cell of the grid, seed-major: the first seed of every cell before any second seed."""
+    folder = config_dir(grid, grid_path)
+    keys = list(grid.grid)
+    variants = [dict(zip(keys, combo)) for combo in itertools.product(*(grid.grid[k] for k in keys))]
+    cells = []
+    for seed in grid.seeds:
+        for method, config, variant in itertools.product(grid.methods, grid.configs, variants):
+            experiment = folder / f"{method.replace('-', '_')}_{config}.yaml"
+            if not experiment.is_file():
+                raise ConfigError(f"method {method!r} with configuration {config!r} needs the experiment file "
+                                  f"{experiment}, which does not exist")
+            overrides: dict[str, dict[str, Any]] = {}
+            for key, value in {**grid.set, **variant}.items():
+                section, name = _split_key(key, "grid")
+                overrides.setdefault(section, {})[name] = value
+            tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
+            cells.append(Cell(f"{method}_{config}{tag}_s{seed}", method, config, int(seed), variant,
+                              experiment, overrides, grid.env_steps, grid.eval_episodes))
+    return cells
+
+
+def cell_experiment(cell: Cell) -> dict[str, Any]:
+    """The cell's experiment: its file with the grid's overrides applied (validated on write)."""
+    raw = load_yaml(cell.experiment)
+    for section, values in cell.overrides.items():
+        base = raw.get(section) or {}
+        if not isinstance(base, dict):
+            raise ConfigError(f"{cell.experiment}: {section}: must be a mapping of keys")
+        raw[section] = {**base, **values}
+    raw["name"] = cell.name
+    return raw
+
+
+def write_cell(cell: Cell, folder: Path) -> Path:
+    """Write ``<folder>/experiment.yaml`` and check it parses as the trainer will read it."""
+    import yaml
+
+    from mrsan.experiment import load_experiment
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "experiment.yaml"
+    text = yaml.safe_dump(cell_experiment(cell), sort_keys=False)
+    if not path.exists() or path.read_text() != text:
+        write_atomic(path, text)
+    exp = load_experiment(path)
+    if "model" in exp.sections:  # learned methods: every section key checked before anything runs
+        from mrsan.marl.train_config import learned_method
+
+        learned_method(exp)
+    return path
