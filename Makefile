@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 bench bench-learn study-s1 study-s3 demo clean-cache
+.PHONY: install test table1 reproduce bench bench-learn study-s1 study-s3 demo clean-cache
 
 install: $(STAMP)
 
@@ -22,6 +22,16 @@ test: install
 	$(BIN)/python -m pytest -q
 
 table1: install
+	$(BIN)/mrsan table1
+
+# Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
+# CADRL on the three columns, then the nine learned cells, first seed of every cell before any
+# second seed. Finished policies land in results/checkpoints/, run folders in results/runs/.
+# On a cluster: add SWEEP_FLAGS="--backend ray --address auto" (README, "Scaling out").
+SEEDS ?= 0
+reproduce: install
+	$(BIN)/mrsan sweep configs/sweeps/cadrl.yaml --seeds "$(SEEDS)" --out results/runs/cadrl $(SWEEP_FLAGS)
+	$(BIN)/mrsan sweep configs/sweeps/table1.yaml --seeds "$(SEEDS)" --out results/runs/table1 $(SWEEP_FLAGS)
 	$(BIN)/mrsan table1
 
 bench: install
@@ -57,7 +67,8 @@ study-s3: install
 	$(S3) --seeds 2 --label default
 	$(S3) --seeds 2 --label disc-ascritic --set "model.critic_kwargs={local_net_arch: [128]}"
 	$(S3) --seeds 1 --label linear-mean $(LIN)
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean
+	$(S3) --seeds 1 --label lr-linear --set ppo.lr_schedule=linear
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif

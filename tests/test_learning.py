@@ -1,4 +1,9 @@
-"""A short real training run of each learned method reaches goals (S1-lite: 1 robot, 2 humans, 360°)."""
+"""A short real training run reaches goals (S1-lite: 1 robot, 2 humans, 360°).
+
+SAMARL only: the SRNN actor and the local critic (SAMARL-PPO) train through the same loop,
+covered by tests/test_policies.py (learn, save, load per extractor) and tests/test_train.py;
+their learning itself is measured by `mrsan bench learn`, not in the 10-minute test suite.
+"""
 
 import pandas as pd
 import pytest
@@ -7,15 +12,10 @@ import yaml
 from mrsan.experiment import load_experiment
 from mrsan.marl.train import train
 
-METHODS = {
-    "samarl": {"extractor": "st_transformer", "centralized_critic": True},
-    "samarl-ppo": {"extractor": "st_transformer", "centralized_critic": False},
-    "samarl-srnn": {"extractor": "srnn", "centralized_critic": True},
-}
+METHODS = {"samarl": {"extractor": "st_transformer", "centralized_critic": True}}
 
-# success after 25k env steps (seed 1); SAMARL learns fastest at the default lr (S1 study),
-# the other two must at least reach goals (a saturated or hovering actor reaches none)
-MIN_SUCCESS = {"samarl": 0.4, "samarl-ppo": 0.03, "samarl-srnn": 0.03}
+# success after 25k env steps (seed 1); a saturated or hovering actor reaches no goal
+MIN_SUCCESS = {"samarl": 0.4}
 
 
 @pytest.mark.slow

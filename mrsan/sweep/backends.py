@@ -87,7 +87,8 @@ def run_ray(cells: list[Cell], root: Path, *, address: str | None, max_parallel:
     try:
         import ray
     except ImportError:
-        raise SystemExit("mrsan sweep --backend ray needs Ray: pip install 'mrsan[ray]' (or pip install ray)") from None
+        raise ValueError("--backend ray needs Ray, which is not installed: pip install 'mrsan[ray]' "
+                         "(or pip install ray)") from None
     started_here = not ray.is_initialized()
     if started_here:
         init = dict(ray_init or {})

@@ -9,12 +9,14 @@ disk and a killed driver loses nothing::
     eval/             the ``mrsan eval`` folder on the test suite (episodes.csv, summary.json)
     done.json         written last, when the evaluation has finished: the cell is done
     lock              pid and host of the process running the cell (stale when that pid is gone)
+    cell.log          the output of every attempt
     error.txt         the tail of the last failed attempt's output
 
 :func:`run_cell` is what a backend calls; it is idempotent: training resumes from its last
-checkpoint and a done cell returns at once. The commands run as child processes that get
-SIGTERM when their parent dies (Linux ``PR_SET_PDEATHSIG``), so killing a driver or a Ray
-worker never leaves a training process writing into a folder the next attempt uses.
+checkpoint and a done cell returns at once. The work (``mrsan train``, then ``mrsan eval``,
+in one interpreter: :func:`main`) runs in a child process that gets SIGTERM when its parent
+dies (Linux ``PR_SET_PDEATHSIG``), so killing a driver or a Ray worker never leaves a
+training process writing into a folder the next attempt uses.
 """
 
 from __future__ import annotations
@@ -124,44 +126,80 @@ def prepare(cell: Cell, folder: Path) -> None:
 def run_cell(cell_dict: dict[str, Any], folder: str, ship: str | None = None) -> dict[str, Any]:
     """Train, then evaluate, one cell in ``folder`` (resuming whatever is there); returns done.json.
 
-    Takes plain data (``dataclasses.asdict(cell)``) so that it can run in a Ray worker.
+    Takes plain data (``dataclasses.asdict(cell)``) so that it can run in a Ray worker. The work
+    runs in one child process (:func:`main`), which dies with the caller.
     """
     cell = Cell(**{**cell_dict, "experiment": Path(cell_dict["experiment"])})
     out = Path(folder)
     if is_done(out):
         return json.loads((out / DONE_FILE).read_text())
     other = holder(out)
-    if other is not None and other != f"{os.getpid()}@{socket.gethostname()}":
+    if other is not None:
         raise CellFailed(f"{cell.name} is being run by {other}; not starting it twice")
     prepare(cell, out)
+    cmd = [sys.executable, "-m", "mrsan.sweep.cell", str(out)] + (["--ship", str(ship)] if ship else [])
+    try:
+        _run(cmd, out / "cell.log")
+    except CellFailed as err:
+        (out / ERROR_FILE).write_text(str(err) + "\n")
+        raise
+    return json.loads((out / DONE_FILE).read_text())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mrsan.sweep.cell FOLDER [--ship DIR]``: train and evaluate a prepared cell."""
+    import argparse
+
+    from mrsan.cli import main as cli
+
+    p = argparse.ArgumentParser(prog="python -m mrsan.sweep.cell")
+    p.add_argument("folder")
+    p.add_argument("--ship", default=None)
+    args = p.parse_args(argv)
+    out = Path(args.folder)
+    saved = json.loads((out / CELL_FILE).read_text())
+    cell = Cell(**{k: saved[k] for k in ("name", "method", "config", "seed", "variant", "overrides", "env_steps",
+                                         "eval_episodes")}, experiment=Path(saved["experiment"]))
     (out / LOCK_FILE).write_text(f"{os.getpid()} {socket.gethostname()}\n")
     started = time.time()
     try:
-        py = [sys.executable, "-m", "mrsan.cli"]
-        train = py + ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
-                      "--no-progress"]
-        if cell.env_steps is not None:
-            train += ["--env-steps", str(cell.env_steps)]
-        _run(train, out / "train.log")
+        _set_aside_unresumable(out / "train", cell.method)
+        train = ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
+                 "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
+        if cli(train):
+            raise CellFailed(f"mrsan {' '.join(train)} failed")
         (out / "eval" / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
-        _run(py + ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
-                   str(_checkpoint(out / "train", cell.method)),
-                   "--episodes", str(cell.eval_episodes), "--workers", "1", "--out", str(out / "eval")],
-             out / "eval.log")
+        evaluate = ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
+                    str(_checkpoint(out / "train", cell.method)), "--episodes", str(cell.eval_episodes),
+                    "--workers", "1", "--out", str(out / "eval")]
+        if cli(evaluate):
+            raise CellFailed(f"mrsan {' '.join(evaluate)} failed")
         summary = json.loads((out / "eval" / "summary.json").read_text())
         done = {"name": cell.name, "success_rate": summary["metrics"]["success_rate"]["value"],
                 "env_steps": env_steps_done(out), "wall_s": round(time.time() - started, 1),
                 "host": socket.gethostname()}
-        if ship:
-            done["shipped"] = ship_policy(cell, out, Path(ship))
+        if args.ship:
+            done["shipped"] = ship_policy(cell, out, Path(args.ship))
         write_json(out / DONE_FILE, done)
         (out / ERROR_FILE).unlink(missing_ok=True)
-        return done
-    except CellFailed as err:
-        (out / ERROR_FILE).write_text(str(err) + "\n")
-        raise
     finally:
         (out / LOCK_FILE).unlink(missing_ok=True)
+    return 0
+
+
+def _set_aside_unresumable(train_dir: Path, method: str) -> None:
+    """A learned run killed hard (SIGKILL, out of memory) after writing curve rows but before its
+    first checkpoint cannot resume, and ``mrsan train`` rightly refuses to overwrite it. In a
+    sweep the cell starts over: the old folder is renamed ``train.unresumable-<time>``, not deleted."""
+    if method == "cadrl" or not train_dir.is_dir():
+        return
+    resumable = (train_dir / "checkpoints" / "last.zip").is_file() and (
+        train_dir / "checkpoints" / "last_state.json").is_file()
+    if resumable or (train_dir / "final").is_dir() or not (train_dir / "curve.csv").is_file():
+        return
+    aside = train_dir.with_name(f"train.unresumable-{time.strftime('%Y%m%d-%H%M%S')}")
+    train_dir.rename(aside)
+    print(f"{train_dir} had no resumable checkpoint; kept as {aside.name}, training starts over", flush=True)
 
 
 def _checkpoint(train_dir: Path, method: str) -> Path:
@@ -197,3 +235,7 @@ def cell_args(cell: Cell) -> dict[str, Any]:
     d = asdict(cell)
     d["experiment"] = str(cell.experiment)
     return d
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -10,7 +10,7 @@ A grid file names::
     eval_episodes: 500                # test-suite cases of each cell's evaluation
     set: {ppo.n_epochs: 5}            # SECTION.KEY: value for every cell
     grid: {ppo.minibatches: [4, 8]}   # SECTION.KEY: [values]: one cell per combination
-    ship: results/checkpoints         # optional: copy each finished policy there, named as
+    ship: results/checkpoints         # optional (relative to the repository): copy each finished policy there, named as
                                       #   mrsan table1 expects (<file>_<config>[_s<K>].zip)
 
 Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
@@ -108,16 +108,23 @@ def load_grid(path: str | Path) -> GridFile:
     return grid
 
 
-def config_dir(grid: GridFile, grid_path: str | Path) -> Path:
-    """The experiment folder: absolute, or relative to the grid file's repository root."""
-    d = Path(grid.config_dir)
-    if d.is_absolute():
-        return d
+def grid_root(grid_path: str | Path) -> Path:
+    """The repository a grid file lies in (the nearest folder above it with a pyproject.toml)."""
     here = Path(grid_path).resolve().parent
     for root in (here, *here.parents):
-        if (root / d).is_dir() and (root / "pyproject.toml").is_file():
-            return root / d
-    return repository_root() / d
+        if (root / "pyproject.toml").is_file():
+            return root
+    return repository_root()
+
+
+def config_dir(grid: GridFile, grid_path: str | Path) -> Path:
+    """The experiment folder: absolute, or relative to the grid file's repository root."""
+    return grid_root(grid_path) / grid.config_dir  # an absolute config_dir stays itself
+
+
+def ship_dir(grid: GridFile, grid_path: str | Path) -> Path | None:
+    """Where finished policies are copied (``ship``), relative to the grid file's repository root."""
+    return None if grid.ship is None else grid_root(grid_path) / grid.ship
 
 
 def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:

@@ -17,7 +17,7 @@ from typing import Any
 
 from mrsan.run_info import provenance, write_json
 from mrsan.sweep.cell import env_steps_done, holder, is_done, prepare
-from mrsan.sweep.grid import Cell, expand, load_grid
+from mrsan.sweep.grid import Cell, expand, load_grid, ship_dir
 
 SWEEP_FILE = "sweep.json"
 
@@ -121,17 +121,18 @@ def run_sweep(grid_path: str | Path, *, out: str | Path | None = None, backend: 
         print(f"{name}: being run by {who}; left to it", flush=True)
     todo = [c for c in cells if c.name not in done and c.name not in busy]
     outcome = {name: "done" for name in done}
+    ship = None if grid.ship is None else str(ship_dir(grid, grid_path))
     with Progress(cells, root, done, live) as progress:
         if backend == "local":
             from mrsan.sweep.backends import run_local
 
-            outcome |= run_local(todo, root, max_parallel=max_parallel, retries=retries, ship=grid.ship,
+            outcome |= run_local(todo, root, max_parallel=max_parallel, retries=retries, ship=ship,
                                  report=progress)
         elif backend == "ray":
             from mrsan.sweep.backends import run_ray
 
             outcome |= run_ray(todo, root, address=address, max_parallel=max_parallel, retries=retries,
-                               ship=grid.ship, report=progress, cpus_per_cell=grid.cpus_per_cell,
+                               ship=ship, report=progress, cpus_per_cell=grid.cpus_per_cell,
                                gpus_per_cell=grid.gpus_per_cell, ray_init=ray_init)
         else:
             raise ValueError(f"--backend {backend!r} is not known; choose local or ray")

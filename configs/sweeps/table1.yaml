@@ -1,0 +1,15 @@
+# Table I's learned cells: SAMARL, SAMARL-SRNN and SAMARL-PPO on the three configurations,
+# each trained with the default settings (mrsan/marl/train_config.py) for the same budget,
+# then evaluated on the 500-case test suite. Run: make reproduce SEEDS="0 1 2" (resumable),
+# or mrsan sweep configs/sweeps/table1.yaml --seeds 0,1,2 [--backend ray --address auto].
+# The first seed of every cell runs before any second seed. Each finished policy is copied
+# to results/checkpoints/ under the name `mrsan table1` reads (seed K > 0: suffix _s<K>).
+name: table1
+methods: [samarl, samarl-srnn, samarl-ppo]
+configs: [fov90_h10_r5, fov360_h10_r5, fov90_h10_r3]
+seeds: [0]
+# S3 of `mrsan bench learn` (90° 10&3) peaks at 2e5-5e5 env steps with these settings
+# (README, "Interpretations"); the paper's 1e7 does not fit a 2-core machine.
+env_steps: 500000
+eval_episodes: 500
+ship: results/checkpoints

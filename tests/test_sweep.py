@@ -1,0 +1,119 @@
+"""``mrsan sweep``: a tiny grid (2 methods × 1 configuration × 2 seeds) on both backends gives the
+same table; a driver killed with SIGKILL loses nothing and a rerun finishes only what is left.
+The Ray backend starts a local Ray instance (this machine's CPUs, 2 on CI) inside the test."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mrsan.sweep.grid import expand, load_grid
+from mrsan.typed_config import ConfigError
+
+TINY = {"env": {"num_robots": 2, "num_humans": 2, "fov_deg": 360, "time_limit": 5.0},
+        "train": {"env_steps": 200, "num_copies": 2, "eval_every_env_steps": 200, "eval_episodes": 2,
+                  "checkpoint_minutes": 1e6},
+        "ppo": {"n_steps": 8, "minibatches": 2, "n_epochs": 1}}
+
+
+def tiny_grid(root: Path, **extra) -> Path:
+    (root / "configs").mkdir(parents=True)
+    (root / "pyproject.toml").write_text("")  # marks the grid's repository root
+    for method, critic in (("samarl", True), ("samarl-ppo", False)):
+        exp = dict(TINY, name=f"{method}_tiny", method=method, model={"extractor": "mlp", "centralized_critic": critic})
+        (root / "configs" / f"{method.replace('-', '_')}_tiny.yaml").write_text(yaml.safe_dump(exp))
+    grid = {"name": "tiny", "methods": ["samarl", "samarl-ppo"], "configs": ["tiny"], "seeds": [0, 1],
+            "eval_episodes": 3, **extra}
+    (root / "grid.yaml").write_text(yaml.safe_dump(grid))
+    return root / "grid.yaml"
+
+
+def test_grid_cells_are_seed_major_and_bad_grids_say_what_is_wrong(tmp_path):
+    path = tiny_grid(tmp_path, grid={"ppo.minibatches": [1, 2]})
+    cells = expand(load_grid(path), path)
+    assert [c.name for c in cells][:4] == ["samarl_tiny_minibatches-1_s0", "samarl_tiny_minibatches-2_s0",
+                                           "samarl-ppo_tiny_minibatches-1_s0", "samarl-ppo_tiny_minibatches-2_s0"]
+    assert {c.seed for c in cells[:4]} == {0} and len(cells) == 8
+    assert cells[1].overrides == {"ppo": {"minibatches": 2}} and cells[1].group == "samarl (ppo.minibatches=2)"
+    bad = [({"method": ["x"]}, "method: unknown key; did you mean methods"), ({"grid": {"minibatches": [1]}}, "must be SECTION.KEY"),
+           ({"grid": {"ppo.minibatches": 4}}, "non-empty list"), ({"seeds": []}, "at least one"),
+           ({"configs": ["nope"]}, "samarl_nope.yaml, which does not exist")]
+    for i, (change, message) in enumerate(bad):
+        p = tiny_grid(tmp_path / str(i), **change)
+        with pytest.raises(ConfigError, match=message):
+            expand(load_grid(p), p)
+
+
+def test_a_bad_override_fails_before_anything_runs(tmp_path):
+    grid = tiny_grid(tmp_path, set={"ppo.minibatch": 4})
+    done = subprocess.run([sys.executable, "-m", "mrsan.cli", "sweep", str(grid), "--out", str(tmp_path / "s")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "ppo.minibatch: unknown key" in done.stderr and "Traceback" not in done.stderr
+    assert not list((tmp_path / "s").glob("*/train"))
+
+
+def _sweep_killed_then_rerun(root: Path, backend: str) -> Path:
+    """Start the sweep, SIGKILL its driver as soon as the first cell is done, rerun it to the end."""
+    grid, out = tiny_grid(root), root / "sweep"
+    cmd = [sys.executable, "-m", "mrsan.cli", "sweep", str(grid), "--out", str(out), "--backend", backend,
+           "--max-parallel", "1"]
+    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 300
+        while not list(out.glob("*/done.json")):
+            assert driver.poll() is None and time.time() < deadline, "the sweep ended or stalled before a cell was done"
+            time.sleep(0.1)
+        driver.send_signal(signal.SIGKILL)
+        driver.wait()
+        first = list(out.glob("*/done.json"))
+        assert len(first) == 1
+        stamp = first[0].stat().st_mtime_ns
+        time.sleep(2.0)  # the in-flight cell's processes die with the driver (SIGTERM via PR_SET_PDEATHSIG)
+        for lock in out.glob("*/lock"):
+            pid = int(lock.read_text().split()[0])
+            with pytest.raises(ProcessLookupError):
+                os.kill(pid, 0)
+    finally:
+        try:
+            os.killpg(driver.pid, signal.SIGKILL)  # whatever a local Ray instance left behind
+        except ProcessLookupError:
+            pass
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
+    assert "1 done, 0 running, 0 failed, 3 pending" in again.stdout  # the finished cell is not redone
+    assert first[0].stat().st_mtime_ns == stamp
+    assert len(list(out.glob("*/done.json"))) == 4
+    for run in out.glob("*/train/run.json"):  # every run trained once, in one segment
+        assert len(json.loads(run.read_text())["segments"]) == 1, run
+    return out
+
+
+@pytest.mark.slow
+def test_both_backends_survive_a_killed_driver_and_give_the_same_table(tmp_path):
+    tables = {}
+    for backend in ("local", "ray"):
+        out = _sweep_killed_then_rerun(tmp_path / backend, backend)
+        done = subprocess.run([sys.executable, "-m", "mrsan.cli", "table", str(out)], capture_output=True,
+                              text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        tables[backend] = (out / "table.md").read_text()
+    assert tables["local"] == tables["ray"]
+    curves = subprocess.run([sys.executable, "-m", "mrsan.cli", "plot", "curves", str(out), "--out",
+                             str(out / "curves.png")], capture_output=True, text=True, timeout=120)
+    assert curves.returncode == 0 and (out / "curves.png").stat().st_size > 10_000, curves.stderr
+    rows = [line for line in tables["local"].splitlines() if line.startswith("| SAMARL")]
+    assert len(rows) == 2 + 4 and all("(2)" in r for r in rows[:2])  # two rows of 2 seeds, four raw rows
+
+
+def test_ray_backend_without_ray_says_how_to_install_it(tmp_path, monkeypatch):
+    from mrsan.sweep.backends import run_ray
+
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(ValueError, match=r"pip install 'mrsan\[ray\]'"):
+        run_ray([], tmp_path, address=None, max_parallel=None, retries=0, ship=None, report=lambda *a: None)
