@@ -117,3 +117,34 @@ def test_ray_backend_without_ray_says_how_to_install_it(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(ValueError, match=r"pip install 'mrsan\[ray\]'"):
         run_ray([], tmp_path, address=None, max_parallel=None, retries=0, ship=None, report=lambda *a: None)
+
+
+def test_a_cell_whose_process_dies_is_retried_and_finishes(tmp_path):
+    """SIGKILL the cell's own process mid-run (the driver lives on): the local pool retries it."""
+    import threading
+
+    from mrsan.sweep.run import run_sweep
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0])
+    lock = tmp_path / "s" / "samarl_tiny_s0" / "lock"
+    killed = []
+
+    def kill_first_attempt():
+        deadline = time.time() + 120
+        while time.time() < deadline and not killed:
+            try:
+                pid = int(lock.read_text().split()[0])
+            except (OSError, ValueError, IndexError):
+                time.sleep(0.05)
+                continue
+            time.sleep(1.0)  # let it get into training
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    killer = threading.Thread(target=kill_first_attempt)
+    killer.start()
+    outcome = run_sweep(grid, out=tmp_path / "s", live=False, retries=1)
+    killer.join()
+    assert killed and outcome == {"samarl_tiny_s0": "done"}
+    log = (tmp_path / "s" / "samarl_tiny_s0" / "cell.log").read_text()
+    assert log.count("$ ") == 2  # two attempts, the second one finished

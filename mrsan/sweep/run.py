@@ -25,15 +25,18 @@ SWEEP_FILE = "sweep.json"
 class Progress:
     """Live view of a sweep: cells done / running / failed / pending, env steps of running cells.
 
-    On a terminal it is a ``rich`` live table; elsewhere (logs, CI) one line per change of state.
+    On a terminal it is a ``rich`` live table; elsewhere (logs, CI) one line per change of state
+    and, every ``every_s`` seconds, the env steps of the running cells.
     """
 
-    def __init__(self, cells: list[Cell], root: Path, done: set[str], live: bool | None = None):
+    def __init__(self, cells: list[Cell], root: Path, done: set[str], live: bool | None = None,
+                 every_s: float = 300.0):
         self.cells, self.root = {c.name: c for c in cells}, root
         self.state = {c.name: ("done" if c.name in done else "pending") for c in cells}
         self.live_mode = sys.stdout.isatty() if live is None else live
         self._live = None
-        self._last_draw = 0.0
+        self._last_draw = time.time()
+        self.every_s = every_s  # without a terminal: env steps of the running cells this often
 
     def __enter__(self) -> "Progress":
         if self.live_mode:
@@ -86,6 +89,11 @@ class Progress:
                 self._line(f"{name} {state}{extra} ({self._counts()})")
         if self._live is not None and time.time() - self._last_draw > 1.0:
             self._live.update(self._render())
+            self._last_draw = time.time()
+        elif self._live is None and time.time() - self._last_draw > self.every_s:
+            running = [n for n, s in self.state.items() if s in ("running", "retrying")]
+            if running:
+                self._line("; ".join(f"{n}: {env_steps_done(self.root / n):,} env steps" for n in running))
             self._last_draw = time.time()
 
 
