@@ -102,3 +102,14 @@ def test_every_shipped_seed_of_a_cell_is_found_and_knows_its_training_seed(tmp_p
     (run / "final" / "policy.zip").write_bytes(b"x")
     assert training_seed(str(run)) == 3 and training_seed(str(run / "final" / "policy.zip")) == 3
     assert training_seed(None) is None
+
+
+def test_full_perception_at_360_degrees_plays_the_fov_rows_episodes(tmp_path):
+    """Why `mrsan table1` derives orca-full / cadrl-full at 360° from the FOV row: same episodes."""
+    from mrsan.cli import main
+
+    for method in ("orca", "orca-full"):
+        assert main(["eval", "--method", method, "--config", str(ROOT / "configs/env/fov360_h10_r5.yaml"),
+                     "--episodes", "4", "--workers", "1", "--out", str(tmp_path / method)]) == 0
+    fov, full = (pd.read_csv(tmp_path / m / "episodes.csv").drop(columns="method") for m in ("orca", "orca-full"))
+    pd.testing.assert_frame_equal(fov, full)

@@ -10,6 +10,11 @@ the user's own (``--checkpoint samarl=path/to/run``, which replaces the shipped 
 its cells say "not trained yet"; nothing is ever retrained here. Finally ``mrsan table``
 writes ``results/table1.{md,csv,tex}``.
 
+A privileged row (``orca-full``, ``cadrl-full``) on a 360° configuration is not evaluated
+again: with a 360° field of view, full perception sees exactly what the robot's own view
+sees, so its episodes are the FOV row's (tested). Its folder is derived from the FOV row's,
+says so in ``run.json`` (``derived_from``) and is re-derived whenever that row changes.
+
 Each cell is cached: its evaluation folder keeps ``cell.json``, the key it was made with
 (method, configuration file, episodes, checkpoint hash, code version). A rerun with the same
 key evaluates nothing and says so; a folder whose key no longer matches is stale and never
@@ -108,6 +113,35 @@ def cell_key(method: str, config_file: Path, episodes: int, checkpoint: Path | N
             "code": code_version()}
 
 
+def full_view_is_fov_view(method: str, config: str) -> bool:
+    """A privileged row whose perception adds nothing: the configuration already sees 360°."""
+    return method.endswith("-full") and float(TABLE1_SETTINGS[config].get("fov_deg", 0.0)) >= 360.0
+
+
+def derive_full_view(base: Path, folder: Path, method: str) -> None:
+    """Write ``folder`` (the privileged ``method``) from the FOV row's evaluation ``base``."""
+    import pandas as pd
+
+    from mrsan.eval import registry
+    from mrsan.eval.metrics import summary_markdown
+    from mrsan.run_info import write_atomic
+
+    spec = registry.get(method)
+    folder.mkdir(parents=True, exist_ok=True)
+    episodes = pd.read_csv(base / "episodes.csv")
+    episodes["method"] = method
+    summary = json.loads((base / "summary.json").read_text())
+    summary["method"] = method
+    run = json.loads((base / "run.json").read_text())
+    run.update(method=method, label=spec.display, privileged=spec.privileged,
+               derived_from={"folder": str(base), "reason": "at a 360° field of view, perception: full sees "
+                             "what the robot's own view sees; the episodes are the FOV row's"})
+    write_atomic(folder / "episodes.csv", episodes.to_csv(index=False))
+    write_json(folder / "summary.json", summary)
+    write_atomic(folder / "summary.md", summary_markdown(summary, f"{spec.display} on {run['config']} (test suite)"))
+    write_json(folder / "run.json", run)
+
+
 def cached(folder: Path, key: dict) -> bool:
     try:
         saved = json.loads((folder / CELL_FILE).read_text())
@@ -150,6 +184,19 @@ def run(args: argparse.Namespace) -> int:
                 name = f"{method} on {config}" + (f" (seed file {ckpt.name})" if suffix else "")
                 folder = Path(args.eval_dir) / f"{method}_{config}{suffix}"
                 key = cell_key(method, config_file, args.episodes, ckpt)
+                if full_view_is_fov_view(method, config):
+                    base = Path(args.eval_dir) / f"{method[:-len('-full')]}_{config}{suffix}"
+                    if base not in cells:
+                        print(f"{name}: derived from {base}, which is not in the table -> left out")
+                        continue
+                    key["derived_from"] = json.loads((base / CELL_FILE).read_text())
+                    if not cached(folder, key):
+                        (folder / CELL_FILE).unlink(missing_ok=True)
+                        derive_full_view(base, folder, method)
+                        write_json(folder / CELL_FILE, key)
+                    print(f"{name}: same episodes as {base} (360° view: full perception adds nothing)")
+                    cells.append(folder)
+                    continue
                 if cached(folder, key) and not (args.fresh and method in methods):
                     print(f"{name}: cached ({folder}; same checkpoint, suite and code)")
                     cells.append(folder)
