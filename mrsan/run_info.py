@@ -36,33 +36,50 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-#: the sources that decide an evaluation's numbers: everything ``mrsan eval`` runs for every
-#: kind of method (simulator, env, models, the policy loader, the evaluation harness, the
-#: baselines). The CLI entry points, training, benchmarks, sweeps, plots and tables are not
-#: in it, so changing them keeps cached evaluations valid. tests/test_table1_cmd.py checks
-#: that every module an evaluation imports is listed here (or is a CLI entry point).
-RESULT_CODE = ("mrsan/__init__.py", "mrsan/sim/", "mrsan/env/", "mrsan/models/", "mrsan/experiment.py",
-               "mrsan/typed_config.py", "mrsan/run_info.py", "mrsan/marl/__init__.py",
-               "mrsan/marl/checkpoint.py", "mrsan/marl/policies.py", "mrsan/eval/__init__.py",
-               "mrsan/eval/budget.py", "mrsan/eval/learned.py", "mrsan/eval/metrics.py", "mrsan/eval/policy.py",
-               "mrsan/eval/registry.py", "mrsan/eval/runner.py", "mrsan/eval/suites.py", "baselines/__init__.py",
-               "baselines/cadrl.py", "baselines/orca.py")
+#: the sources that decide an evaluation's numbers: everything ``mrsan eval`` runs, common to
+#: every method (simulator, env, evaluation harness, configs) ...
+RESULT_CODE_COMMON = ("mrsan/__init__.py", "mrsan/sim/", "mrsan/env/", "mrsan/experiment.py",
+                      "mrsan/typed_config.py", "mrsan/run_info.py", "mrsan/eval/__init__.py",
+                      "mrsan/eval/budget.py", "mrsan/eval/metrics.py", "mrsan/eval/policy.py",
+                      "mrsan/eval/registry.py", "mrsan/eval/runner.py", "mrsan/eval/suites.py")
+#: ... and per kind of method (ORCA rows, CADRL rows, learned rows)
+RESULT_CODE_BY_KIND = {
+    "orca": ("baselines/__init__.py", "baselines/orca.py"),
+    "cadrl": ("baselines/__init__.py", "baselines/cadrl.py"),
+    "learned": ("mrsan/eval/learned.py", "mrsan/marl/__init__.py", "mrsan/marl/checkpoint.py",
+                "mrsan/marl/policies.py", "mrsan/models/"),
+}
+#: all of it. The CLI entry points, training, benchmarks, sweeps, plots and tables are not in
+#: it, so changing them keeps cached evaluations valid. tests/test_table1_cmd.py checks that
+#: every module an evaluation of each kind imports is listed for that kind (or is an entry point).
+RESULT_CODE = RESULT_CODE_COMMON + tuple(sorted({f for files in RESULT_CODE_BY_KIND.values() for f in files}))
 #: entry points an evaluation passes through that are not hashed (argument parsing, printing)
 ENTRY_POINTS = ("mrsan/cli.py", "mrsan/commands/")
 
 
-def code_version() -> str:
-    """Hash of the Python sources that decide results (:data:`RESULT_CODE`).
+def result_code(kind: str | None = None) -> tuple[str, ...]:
+    """The source prefixes behind one kind of method's results (None: every kind's)."""
+    if kind is None:
+        return RESULT_CODE
+    if kind not in RESULT_CODE_BY_KIND:
+        raise ValueError(f"kind {kind!r} is not known; choose one of {sorted(RESULT_CODE_BY_KIND)}")
+    return RESULT_CODE_COMMON + RESULT_CODE_BY_KIND[kind]
 
-    Unlike the git hash it ignores docs, configs, result files and every module outside
-    ``RESULT_CODE``, so a commit that only touches those keeps cached evaluations valid.
+
+def code_version(kind: str | None = None) -> str:
+    """Hash of the Python sources that decide one kind of method's results (:func:`result_code`).
+
+    Unlike the git hash it ignores docs, configs, result files and every other module, so a
+    commit that only touches those keeps cached evaluations valid, and a change to CADRL's
+    code leaves the ORCA and learned rows' caches alone.
     """
     root = PACKAGE_ROOT
+    prefixes = result_code(kind)
     h = hashlib.sha256()
     for pkg in ("mrsan", "baselines"):
         for f in sorted((root / pkg).rglob("*.py")):
             rel = f.relative_to(root).as_posix()
-            if not rel.startswith(RESULT_CODE):
+            if not rel.startswith(prefixes):
                 continue
             h.update(rel.encode())
             h.update(f.read_bytes())

@@ -58,29 +58,31 @@ def test_table1_rejects_bad_checkpoint_overrides(tmp_path):
         assert done.returncode == 2 and msg in done.stderr and done.stderr.count("\n") == 1, done.stderr
 
 
-def test_every_module_an_evaluation_runs_is_in_the_code_version(tmp_path):
-    """``code_version`` hashes RESULT_CODE only; that is sound only if ``mrsan eval`` of every kind
-    of method (ORCA, CADRL, transformer and SRNN checkpoints) runs no other file of the package."""
-    from mrsan.run_info import ENTRY_POINTS, RESULT_CODE
+def test_every_module_an_evaluation_runs_is_in_its_kinds_code_version(tmp_path):
+    """``code_version(kind)`` hashes ``result_code(kind)`` only; that is sound only if ``mrsan eval``
+    of each kind of method (ORCA, CADRL, transformer and SRNN checkpoints), each in a fresh
+    interpreter, runs no other file of the package."""
+    from mrsan.commands.table1 import method_kind
+    from mrsan.run_info import ENTRY_POINTS, result_code
 
     ck = ROOT / "results" / "checkpoints"
     runs = [("orca", None), ("cadrl", ck / "cadrl_fov90_h10_r3.pt"), ("samarl", ck / "samarl_fov90_h10_r3.zip"),
             ("samarl-srnn", ck / "samarl_srnn_fov90_h10_r3.zip")]
-    script = ["import sys", "from mrsan.cli import main"]
     for i, (method, path) in enumerate(runs):
         args = ["eval", "--method", method, "--config", str(ROOT / "configs/env/fov90_h10_r3.yaml"),
                 "--episodes", "1", "--workers", "1", "--out", str(tmp_path / str(i))]
         args += ["--checkpoint", str(path)] if path else []
-        script.append(f"assert main({args!r}) == 0")
-    script.append("print('\\n'.join(f.__file__ for m, f in list(sys.modules.items()) "
-                  "if m.startswith(('mrsan', 'baselines')) and getattr(f, '__file__', None)))")
-    done = subprocess.run([sys.executable, "-c", "\n".join(script)], capture_output=True, text=True,
-                          timeout=600, cwd=ROOT)
-    assert done.returncode == 0, done.stderr[-3000:]
-    loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in done.stdout.split("\n") if f.endswith(".py")}
-    assert "mrsan/models/srnn.py" in loaded and "baselines/cadrl.py" in loaded  # all four kinds ran
-    unhashed = sorted(f for f in loaded if not f.startswith(RESULT_CODE + ENTRY_POINTS))
-    assert not unhashed, f"evaluation runs modules that code_version does not hash (add them to RESULT_CODE): {unhashed}"
+        script = ["import sys", "from mrsan.cli import main", f"assert main({args!r}) == 0",
+                  "print('\\n'.join(f.__file__ for m, f in list(sys.modules.items()) "
+                  "if m.startswith(('mrsan', 'baselines')) and getattr(f, '__file__', None)))"]
+        done = subprocess.run([sys.executable, "-c", "\n".join(script)], capture_output=True, text=True,
+                              timeout=600, cwd=ROOT)
+        assert done.returncode == 0, done.stderr[-3000:]
+        loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in done.stdout.split("\n") if f.endswith(".py")}
+        assert "mrsan/env/world.py" in loaded
+        kind = method_kind(method)
+        unhashed = sorted(f for f in loaded if not f.startswith(result_code(kind) + ENTRY_POINTS))
+        assert not unhashed, f"{method}: evaluation runs modules its code_version({kind!r}) does not hash: {unhashed}"
 
 
 def test_every_shipped_seed_of_a_cell_is_found_and_knows_its_training_seed(tmp_path):

@@ -106,11 +106,17 @@ def parse_overrides(items: list[str]) -> dict[tuple[str, str], str]:
     return out
 
 
+def method_kind(method: str) -> str:
+    """Which code decides a row's numbers (``mrsan.run_info.RESULT_CODE_BY_KIND``)."""
+    stem = METHODS.get(method)
+    return "orca" if stem is None else "cadrl" if stem == "cadrl" else "learned"
+
+
 def cell_key(method: str, config_file: Path, episodes: int, checkpoint: Path | None) -> dict:
     """What a cell's numbers depend on; equal keys mean the cached evaluation is still valid."""
     return {"method": method, "config": config_file.stem, "config_sha256": file_sha256(config_file),
             "episodes": int(episodes), "checkpoint_sha256": file_sha256(checkpoint) if checkpoint else None,
-            "code": code_version()}
+            "code": code_version(method_kind(method))}
 
 
 def full_view_is_fov_view(method: str, config: str) -> bool:
