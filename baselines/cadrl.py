@@ -50,6 +50,7 @@ from typing import Any, Literal, Mapping
 import numpy as np
 import torch
 import torch.nn as nn
+from numba import njit
 
 from mrsan.env.config import EnvConfig, make_env_config
 from mrsan.env.observations import LOCAL_KEYS
@@ -174,7 +175,7 @@ class ValueNetwork(nn.Module):
         for i in range(len(dims) - 1):
             layers.append(nn.Linear(dims[i], dims[i + 1]))
             if i != len(dims) - 2:
-                layers.append(nn.ReLU())
+                layers.append(nn.ReLU(inplace=True))
         self.value_network = nn.Sequential(*layers)
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
@@ -203,6 +204,38 @@ def build_action_space(v_pref: float, speed_samples: int = 5, rotation_samples: 
     return np.asarray(acts, dtype=np.float64)
 
 
+@njit(cache=True, inline="always")
+def _rotate_into(out, s, o):
+    """CrowdNav's ``rotate()`` for one (self [9], other [5]) pair, written into ``out`` [13]."""
+    dx = s[5] - s[0]
+    dy = s[6] - s[1]
+    rot = math.atan2(dy, dx)
+    c, sn = math.cos(rot), math.sin(rot)
+    rx = o[0] - s[0]
+    ry = o[1] - s[1]
+    out[0] = math.hypot(dx, dy)
+    out[1] = s[7]
+    out[2] = (s[8] - rot + math.pi) % (2.0 * math.pi) - math.pi
+    out[3] = s[4]
+    out[4] = s[2] * c + s[3] * sn
+    out[5] = s[3] * c - s[2] * sn
+    out[6] = rx * c + ry * sn
+    out[7] = ry * c - rx * sn
+    out[8] = o[2] * c + o[3] * sn
+    out[9] = o[3] * c - o[2] * sn
+    out[10] = o[4]
+    out[11] = math.hypot(rx, ry)
+    out[12] = s[4] + o[4]
+
+
+@njit(cache=True)
+def _rotate_rows(selfs, others):
+    out = np.empty((selfs.shape[0], JOINT_STATE_DIM))
+    for n in range(selfs.shape[0]):
+        _rotate_into(out[n], selfs[n], others[n])
+    return out
+
+
 def rotate(self_state: np.ndarray, other: np.ndarray) -> np.ndarray:
     """CrowdNav's ``rotate()``: world-frame states -> the 13-dim agent-centric joint state.
 
@@ -212,27 +245,10 @@ def rotate(self_state: np.ndarray, other: np.ndarray) -> np.ndarray:
     """
     s = np.asarray(self_state, dtype=np.float64)
     o = np.asarray(other, dtype=np.float64)
-    dx = s[..., 5] - s[..., 0]
-    dy = s[..., 6] - s[..., 1]
-    rot = np.arctan2(dy, dx)
-    c, sn = np.cos(rot), np.sin(rot)
-    dg = np.hypot(dx, dy)
-    v_pref = s[..., 7]
-    vx = s[..., 2] * c + s[..., 3] * sn
-    vy = s[..., 3] * c - s[..., 2] * sn
-    radius = s[..., 4]
-    theta = (s[..., 8] - rot + np.pi) % (2.0 * np.pi) - np.pi
-    rx = o[..., 0] - s[..., 0]
-    ry = o[..., 1] - s[..., 1]
-    vx1 = o[..., 2] * c + o[..., 3] * sn
-    vy1 = o[..., 3] * c - o[..., 2] * sn
-    px1 = rx * c + ry * sn
-    py1 = ry * c - rx * sn
-    radius1 = o[..., 4]
-    da = np.hypot(rx, ry)
-    parts = (dg, v_pref, theta, radius, vx, vy, px1, py1, vx1, vy1, radius1, da, radius + radius1)
-    shape = np.broadcast_shapes(*(p.shape for p in parts))
-    return np.stack([np.broadcast_to(p, shape) for p in parts], axis=-1)
+    lead = np.broadcast_shapes(s.shape[:-1], o.shape[:-1])
+    s = np.ascontiguousarray(np.broadcast_to(s, lead + (9,))).reshape(-1, 9)
+    o = np.ascontiguousarray(np.broadcast_to(o, lead + (5,))).reshape(-1, 5)
+    return _rotate_rows(s, o).reshape(lead + (JOINT_STATE_DIM,))
 
 
 def dummy_agent(self_state: np.ndarray, distance: float, radius: float) -> np.ndarray:
@@ -294,27 +310,98 @@ def joint_pairs(selfs: np.ndarray, others: np.ndarray, mask: np.ndarray):
     return pairs, mask
 
 
-def _closest_approach(rel: np.ndarray, rel_v: np.ndarray, dt: float) -> np.ndarray:
-    """Distance from the origin to the segment rel → rel + rel_v·dt (CrowdNav point_to_segment)."""
-    ex = rel_v * dt
-    l2 = (ex ** 2).sum(-1)
-    t = np.where(l2 > 0, -(rel * ex).sum(-1) / np.where(l2 > 0, l2, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    p = rel + t[..., None] * ex
-    return np.hypot(p[..., 0], p[..., 1])
+@njit(cache=True)
+def _lookahead_kernel(selfs, others, mask, human, acts, dt, max_turn, min_turn_radius, rotate_in_place_speed,
+                      crowdnav, r_goal, r_collision, dd, min_penalty, progress_weight):
+    """The geometry of CADRL's one-step lookahead for every robot r and action a (see
+    ``CADRLPolicy.action_values``): the robot moves with the action's velocity for one Δt
+    (heading within the SPEC §2 turn limits), every visible neighbour k at constant velocity.
 
-
-def heading_after(theta: np.ndarray, vel: np.ndarray, speed: np.ndarray, cfg: EnvConfig) -> np.ndarray:
-    """Heading the dynamics reach when tracking velocity ``vel`` (SPEC §2 turn limits)."""
-    cmd = np.where(np.hypot(vel[..., 0], vel[..., 1]) > 1e-9, np.arctan2(vel[..., 1], vel[..., 0]), theta)
-    if cfg.min_turn_radius <= 0:
-        lim = np.full_like(speed, cfg.max_turn)
-    else:
-        lim = np.where(speed < cfg.rotate_in_place_speed, cfg.max_turn,
-                       np.minimum(cfg.max_turn, speed * cfg.time_step / cfg.min_turn_radius))
-    d = (cmd - theta + np.pi) % (2 * np.pi) - np.pi
-    d = np.clip(d, -lim, lim)
-    return (theta + d + np.pi) % (2 * np.pi) - np.pi
+    Returns ``reward`` [R, A] (the lookahead reward, closest approach during the step),
+    ``terminal`` [R, A] (goal reached or collision) and ``pairs`` [P, 13], the joint states
+    after the step of every visible (r, a, k), in (r, a, k) order.
+    """
+    R, K = mask.shape
+    A = acts.shape[1]
+    n_seen = np.zeros(R, dtype=np.int64)
+    for r in range(R):
+        for k in range(K):
+            if mask[r, k]:
+                n_seen[r] += 1
+    pairs = np.empty((A * n_seen.sum(), JOINT_STATE_DIM), dtype=np.float32)
+    reward = np.empty((R, A))
+    terminal = np.zeros((R, A), dtype=np.bool_)
+    nxt = np.empty(9)
+    onext = np.empty(5)
+    row = np.empty(JOINT_STATE_DIM)
+    p = 0
+    for r in range(R):
+        s = selfs[r]
+        speed = math.hypot(s[2], s[3])
+        if min_turn_radius <= 0.0 or speed < rotate_in_place_speed:
+            lim = max_turn
+        else:
+            lim = min(max_turn, speed * dt / min_turn_radius)
+        dg0 = math.hypot(s[5] - s[0], s[6] - s[1])
+        for a in range(A):
+            vx, vy = acts[r, a, 0], acts[r, a, 1]
+            for q in range(9):
+                nxt[q] = s[q]
+            nxt[0] += vx * dt
+            nxt[1] += vy * dt
+            nxt[2] = vx
+            nxt[3] = vy
+            cmd = math.atan2(vy, vx) if math.hypot(vx, vy) > 1e-9 else s[8]
+            d = (cmd - s[8] + math.pi) % (2.0 * math.pi) - math.pi
+            d = min(max(d, -lim), lim)
+            nxt[8] = (s[8] + d + math.pi) % (2.0 * math.pi) - math.pi
+            collide = False
+            hs = np.inf
+            for k in range(K):
+                if not mask[r, k]:
+                    continue
+                o = others[r, k]
+                # closest approach during the step (CrowdNav point_to_segment)
+                relx, rely = o[0] - s[0], o[1] - s[1]
+                ex, ey = (o[2] - vx) * dt, (o[3] - vy) * dt
+                l2 = ex * ex + ey * ey
+                t = -(relx * ex + rely * ey) / l2 if l2 > 0.0 else 0.0
+                t = min(max(t, 0.0), 1.0)
+                surf = math.hypot(relx + t * ex, rely + t * ey) - s[4] - o[4]
+                if surf < 0.0:
+                    collide = True
+                if human[r, k] and surf < hs:
+                    hs = surf
+                onext[0] = o[0] + o[2] * dt
+                onext[1] = o[1] + o[3] * dt
+                onext[2], onext[3], onext[4] = o[2], o[3], o[4]
+                _rotate_into(row, nxt, onext)
+                for q in range(JOINT_STATE_DIM):
+                    pairs[p, q] = row[q]
+                p += 1
+            dg1 = math.hypot(nxt[5] - nxt[0], nxt[6] - nxt[1])
+            reached = dg1 < s[4]
+            if crowdnav:
+                if collide:
+                    rew = r_collision
+                elif reached:
+                    rew = r_goal
+                elif hs < dd:
+                    rew = (hs - dd) * min_penalty * dt  # min_penalty carries the discomfort factor here
+                else:
+                    rew = 0.0
+            else:
+                if reached:
+                    rew = r_goal
+                elif collide:
+                    rew = r_collision
+                elif hs <= dd:
+                    rew = max(-1.0 / max(hs, 1e-9), min_penalty)
+                else:
+                    rew = progress_weight * (dg0 - dg1)
+            reward[r, a] = rew
+            terminal[r, a] = reached or collide
+    return reward, terminal, pairs, n_seen
 
 
 # ----------------------------------------------------------------------------- policy
@@ -412,58 +499,32 @@ class CADRLPolicy(Policy):
         return {"actions": actions, "index": index, "pairs": pairs, "mask": mask, "parked": parked}
 
     def action_values(self, selfs, others, mask, human, acts) -> np.ndarray:
-        """[R, A] one-step lookahead value of every action (``acts`` [R, A, 2]) for every robot."""
-        cfg = self.env_cfg
-        dt = cfg.time_step
-        R, K = mask.shape
-        A = acts.shape[1]
-        # robot: ideal velocity of the action for one step
-        nxt = np.broadcast_to(selfs[:, None, :], (R, A, 9)).copy()
-        nxt[..., 0] += acts[..., 0] * dt
-        nxt[..., 1] += acts[..., 1] * dt
-        nxt[..., 2] = acts[..., 0]
-        nxt[..., 3] = acts[..., 1]
-        speed = np.hypot(selfs[:, 2], selfs[:, 3])
-        nxt[..., 8] = heading_after(selfs[:, None, 8], acts, speed[:, None], cfg)
-        # others: constant velocity
-        onext = others.copy()
-        onext[..., 0] += others[..., 2] * dt
-        onext[..., 1] += others[..., 3] * dt
-        # reward of the propagated state
-        rel = others[:, None, :, :2] - selfs[:, None, None, :2]                   # [R,1,K,2]
-        rel_v = others[:, None, :, 2:4] - acts[:, :, None, :]                     # [R,A,K,2]
-        dmin = _closest_approach(np.broadcast_to(rel, rel_v.shape), rel_v, dt)    # [R,A,K]
-        surf = dmin - selfs[:, None, None, 4] - others[:, None, :, 4]
-        m = np.broadcast_to(mask[:, None, :], surf.shape)
-        collide = (np.where(m, surf, np.inf) < 0.0).any(-1)
-        hs = np.where(np.broadcast_to(human[:, None, :], surf.shape), surf, np.inf).min(-1)
-        dg0 = np.hypot(selfs[:, 5] - selfs[:, 0], selfs[:, 6] - selfs[:, 1])[:, None]
-        dg1 = np.hypot(nxt[..., 5] - nxt[..., 0], nxt[..., 6] - nxt[..., 1])
-        reached = dg1 < selfs[:, None, 4]
-        if self.cfg.reward == "crowdnav":
-            c = self.cfg
-            reward = np.where(collide, c.crowdnav_collision_penalty,
-                              np.where(reached, c.crowdnav_success_reward,
-                                       np.where(hs < c.crowdnav_discomfort_dist,
-                                                (hs - c.crowdnav_discomfort_dist)
-                                                * c.crowdnav_discomfort_factor * dt, 0.0)))
+        """[R, A] one-step lookahead value of every action (``acts`` [R, A, 2]) for every robot:
+        R(s') + γ̄·min_k V(s', õ'_k) over the visible neighbours k, or R(s') alone at a terminal s'."""
+        cfg, c = self.env_cfg, self.cfg
+        R, A = acts.shape[0], acts.shape[1]
+        if c.reward == "crowdnav":
+            rewards = (True, c.crowdnav_success_reward, c.crowdnav_collision_penalty, c.crowdnav_discomfort_dist,
+                       c.crowdnav_discomfort_factor, 0.0)
         else:
-            disc = np.maximum(-1.0 / np.maximum(hs, 1e-9), cfg.discomfort_min_penalty)
-            reward = np.where(reached, cfg.reward_goal,
-                              np.where(collide, cfg.reward_collision,
-                                       np.where(hs <= cfg.discomfort_dist, disc,
-                                                cfg.progress_weight * (dg0 - dg1))))
-        terminal = reached | collide
-        # value of the propagated state: min over visible neighbours
-        # the network runs on visible (robot, neighbour) pairs only; the rest never count
-        seen = np.broadcast_to(mask[:, None, :], (R, A, K))
-        r_idx, a_idx, k_idx = np.nonzero(seen)
-        pairs = rotate(nxt[r_idx, a_idx], onext[r_idx, k_idx]).astype(np.float32)   # [P, 13]
-        v = np.full((R, A, K), np.inf)
+            rewards = (False, cfg.reward_goal, cfg.reward_collision, cfg.discomfort_dist,
+                       cfg.discomfort_min_penalty, cfg.progress_weight)
+        reward, terminal, pairs, n_seen = _lookahead_kernel(
+            np.ascontiguousarray(selfs, dtype=np.float64), np.ascontiguousarray(others, dtype=np.float64),
+            np.ascontiguousarray(mask, dtype=np.bool_), np.ascontiguousarray(human, dtype=np.bool_),
+            np.ascontiguousarray(acts, dtype=np.float64), cfg.time_step, cfg.max_turn, cfg.min_turn_radius,
+            cfg.rotate_in_place_speed, *rewards)
+        # the network runs on visible (robot, neighbour) pairs only, grouped by (robot, action)
         with torch.no_grad():
-            v[r_idx, a_idx, k_idx] = self.model(torch.from_numpy(pairs)).squeeze(-1).numpy()
-        v = v.min(-1) * self.cfg.value_scale
-        return reward + np.where(terminal, 0.0, self.gamma_bar * v)
+            v = self.model(torch.from_numpy(pairs)).squeeze(-1).numpy().astype(np.float64)
+        counts = np.repeat(n_seen, A)                       # pairs per (r, a), in (r, a) order
+        vmin = np.full(R * A, np.inf)
+        has = counts > 0
+        if has.any():
+            starts = np.concatenate(([0], np.cumsum(counts)[:-1]))[has]
+            vmin[has] = np.minimum.reduceat(v, starts)
+        vmin = vmin.reshape(R, A) * c.value_scale
+        return reward + np.where(terminal, 0.0, self.gamma_bar * vmin)
 
 
 # ----------------------------------------------------------------------------- checkpoints
