@@ -55,12 +55,13 @@ def env_steps_done(folder: Path) -> int:
         best = int(json.loads(state.read_text()).get("env_steps", 0))
     except (OSError, ValueError, TypeError):
         pass
-    curve = folder / "train" / "curve.csv"
-    try:
-        last = curve.read_text().strip().splitlines()[-1].split(",")[0]
-        best = max(best, int(float(last)))
-    except (OSError, IndexError, ValueError):
-        pass
+    for name in ("curve.csv", "progress.csv"):  # learned runs' curve; CADRL's progress log
+        try:
+            lines = (folder / "train" / name).read_text().strip().splitlines()
+            col = lines[0].split(",").index("env_steps")
+            best = max(best, int(float(lines[-1].split(",")[col])))
+        except (OSError, IndexError, ValueError):
+            pass
     return best
 
 
