@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce bench bench-learn study-s1 study-s3 demo clean-cache
+.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 demo clean-cache
 
 install: $(STAMP)
 
@@ -23,6 +23,20 @@ test: install
 
 table1: install
 	$(BIN)/mrsan table1
+
+# Figures of Table I's runs (paper Fig. 3: curves with seed bands per column; Fig. 4: one test
+# case under the three learned methods), from the committed run folders and checkpoints.
+CK := results/checkpoints
+figures: install
+	$(BIN)/mrsan plot curves results/runs/table1 --out results/figures/learning_curves_table1.png
+	$(BIN)/mrsan plot trajectories --case test:1 --config configs/env/fov90_h10_r3.yaml \
+	  --methods samarl-ppo,samarl-srnn,samarl --out results/figures/trajectories_learned_fov90_h10_r3_case1.png \
+	  --checkpoints samarl-ppo=$(CK)/samarl_ppo_fov90_h10_r3.zip,samarl-srnn=$(CK)/samarl_srnn_fov90_h10_r3.zip,samarl=$(CK)/samarl_fov90_h10_r3.zip
+
+# Why the shipped SAMARL fails on 90° 10&3: every collision of the 500 test cases.
+diagnose: install
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
+	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3.json
 
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any

@@ -21,6 +21,7 @@ COMMANDS = {
     "table1": ("mrsan.commands.table1", "the main job: evaluate every method on Table I and build it"),
     "table": ("mrsan.commands.table", "build Table I from evaluation folders or a sweep folder"),
     "sweep": ("mrsan.commands.sweep", "train and evaluate a grid of runs (local process pool or Ray)"),
+    "diagnose": ("mrsan.commands.diagnose", "why episodes fail: every collision with what the robot had seen"),
     "plot": ("mrsan.commands.plot", "figures: trajectories of one test case, learning curves with seed CIs"),
 }
 

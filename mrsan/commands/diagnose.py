@@ -1,0 +1,41 @@
+"""``mrsan diagnose collisions --method M [--checkpoint P] --config C [--episodes N] [--out F]``.
+
+Plays the method on the first N cases of the configuration's test suite and reports every
+collision with what the robot had seen (see :mod:`mrsan.eval.collisions`): how many colliding
+humans were in the robot's current view, in its history, or never seen; from which bearing
+they came; how fast the robot was driving; where in the circle. ``--out`` writes the records
+and the summary as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="what", required=True, metavar="WHAT")
+    c = sub.add_parser("collisions", help="every collision on the test suite, with what the robot saw")
+    c.add_argument("--method", required=True, help="registry name (orca, cadrl, samarl, ...)")
+    c.add_argument("--checkpoint", default=None, help="checkpoint or run folder (learned methods, CADRL)")
+    c.add_argument("--config", required=True, help="experiment YAML with an env: section")
+    c.add_argument("--episodes", type=int, default=500, help="test cases (default 500: the whole suite)")
+    c.add_argument("--out", default=None, help="write records and summary as JSON here")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mrsan.eval.collisions import collision_records, summarize_collisions
+    from mrsan.eval.suites import make_suite
+    from mrsan.experiment import load_experiment
+    from mrsan.run_info import provenance, write_json
+
+    env_cfg = load_experiment(args.config).env
+    suite = make_suite(env_cfg, args.episodes, "test")
+    records = collision_records(args.method, args.checkpoint, env_cfg, list(suite.seeds))
+    summary = summarize_collisions(records, len(suite), env_cfg.fov_deg)
+    print(json.dumps(summary, indent=2))
+    if args.out:
+        write_json(args.out, {"method": args.method, "checkpoint": args.checkpoint, "config": suite.name,
+                              "summary": summary, "records": records, "provenance": provenance()})
+        print(f"wrote {args.out}")
+    return 0
