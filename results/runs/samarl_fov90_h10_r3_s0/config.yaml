@@ -62,7 +62,7 @@ ppo:
   normalize_advantage: true
   semi_mdp_discount: true
 train:
-  env_steps: 500000
+  env_steps: 1000000
   num_copies: 16
   num_cpus: 1
   vec_backend: supersuit
