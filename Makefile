@@ -37,6 +37,8 @@ figures: install
 diagnose: install
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3.json
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3_s1.zip \
+	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_s1.json
 
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
