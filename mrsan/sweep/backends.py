@@ -62,18 +62,10 @@ def run_local(cells: list[Cell], root: Path, *, max_parallel: int | None, retrie
             finished, _ = wait(list(running), timeout=2.0, return_when=FIRST_COMPLETED)
             for fut in finished:
                 cell = running.pop(fut)
-                try:
-                    info = fut.result()
-                except Exception as err:  # the command failed, or the worker process died
-                    if attempts[cell.name] <= retries:
-                        report(cell.name, "retrying", {"error": _first_line(err), "attempt": attempts[cell.name]})
-                        pending.append(cell)
-                    else:
-                        outcome[cell.name] = "failed"
-                        report(cell.name, "failed", {"error": _first_line(err)})
-                else:
-                    outcome[cell.name] = "done"
-                    report(cell.name, "done", info)
+                # the command failed, or the worker process died: retry while attempts are left
+                if _settle(cell, fut.result, attempts[cell.name] <= retries, outcome, report,
+                           attempts[cell.name]) == "retry":
+                    pending.append(cell)
             report("", "tick", {})
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -110,19 +102,29 @@ def run_ray(cells: list[Cell], root: Path, *, address: str | None, max_parallel:
             ready, _ = ray.wait(list(running), num_returns=1, timeout=2.0)
             for ref in ready:
                 cell = running.pop(ref)
-                try:
-                    info = ray.get(ref)
-                except Exception as err:  # retries exhausted
-                    outcome[cell.name] = "failed"
-                    report(cell.name, "failed", {"error": _first_line(err)})
-                else:
-                    outcome[cell.name] = "done"
-                    report(cell.name, "done", info)
+                _settle(cell, lambda: ray.get(ref), False, outcome, report)  # Ray has already retried
             report("", "tick", {})
     finally:
         if started_here:
             ray.shutdown()
     return outcome
+
+
+def _settle(cell: Cell, result: Callable[[], dict[str, Any]], may_retry: bool, outcome: dict[str, str],
+            report: Report, attempt: int = 0) -> str:
+    """Record a finished attempt: 'done', 'failed', or 'retry' (reported, not recorded)."""
+    try:
+        info = result()
+    except Exception as err:
+        if may_retry:
+            report(cell.name, "retrying", {"error": _first_line(err), "attempt": attempt})
+            return "retry"
+        outcome[cell.name] = "failed"
+        report(cell.name, "failed", {"error": _first_line(err)})
+        return "failed"
+    outcome[cell.name] = "done"
+    report(cell.name, "done", info)
+    return "done"
 
 
 def _first_line(err: BaseException) -> str:

@@ -215,8 +215,9 @@ def _checkpoint(train_dir: Path, method: str) -> Path:
 
 def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
     """Copy the cell's policy to ``ship`` under the name ``mrsan table1`` looks for."""
-    stem = {"samarl": "samarl", "samarl-ppo": "samarl_ppo", "samarl-srnn": "samarl_srnn", "cadrl": "cadrl"}.get(
-        cell.method, cell.method.replace("-", "_"))
+    from mrsan.commands.table1 import METHODS  # method -> the checkpoint stem table1 reads
+
+    stem = METHODS.get(cell.method) or cell.method.replace("-", "_")
     suffix = "" if cell.seed == 0 else f"_s{cell.seed}"
     ship.mkdir(parents=True, exist_ok=True)
     if cell.method == "cadrl":
