@@ -33,3 +33,14 @@ def test_bench_json_is_only_json_and_writes_nothing_unless_asked(tmp_path, what,
     done = _mrsan(tmp_path, "bench", what, "--json", "--out", str(out), *extra)
     assert done.returncode == 0 and json.loads(done.stdout).keys() == json.loads(out.read_text()).keys()
     assert f"wrote {out}" in done.stderr
+
+
+def test_train_bench_rate_leaves_out_the_first_rollout_and_update(tmp_path):
+    """A first update that compiles for 30 s must not count in the rate a long run trains at."""
+    from mrsan.bench.train_bench import steady_env_steps_per_s
+
+    csv = tmp_path / "progress.csv"
+    csv.write_text("time/iterations,time/env_steps,time/time_elapsed\n1,1000,2\n2,2000,33\n3,3000,35\n4,4000,37\n")
+    assert steady_env_steps_per_s(csv) == 2000 / 4
+    csv.write_text("time/iterations,time/env_steps,time/time_elapsed\n1,1000,2\n2,2000,33\n")
+    assert steady_env_steps_per_s(csv) is None

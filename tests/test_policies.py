@@ -261,3 +261,65 @@ def test_ppo_learn_end_to_end(actor_cls):
     moved_actor = any(not torch.equal(b, a) for b, a in zip(before, after) if id(a) in {id(p) for p in model.policy.actor_parameters()})
     moved_critic = any(not torch.equal(b, a) for b, a in zip(before, after) if id(a) in {id(p) for p in model.policy.critic_parameters()})
     assert moved_actor and moved_critic
+
+
+def test_training_extractors_run_in_rollout_and_update_only_and_are_not_saved():
+    """``set_training_extractors`` (what ``train.compile`` installs) replaces the extractors in
+    ``extract_features`` (rollout and update), never in actor-only execution, adds no
+    parameter and no state-dict key, and gives the same values as the plain modules."""
+    policy = _model(STTransformer).policy
+    obs = _obs_batch()
+    tensors, _ = policy.obs_to_tensor(obs)
+    keys = set(policy.state_dict())
+    calls = []
+
+    def twin(module):
+        def run(x):
+            calls.append(type(module).__name__)
+            return module(x)
+        return run
+
+    with torch.no_grad():
+        before = policy.evaluate_actions(tensors, torch.zeros(8, 2))
+        mean_before = _mean(policy, obs)
+        policy.set_training_extractors({id(m): twin(m) for m in (policy.pi_features_extractor,
+                                                                  policy.vf_features_extractor)})
+        after = policy.evaluate_actions(tensors, torch.zeros(8, 2))
+        assert calls == ["STTransformer", "GlobalMLPExtractor"]
+        mean_after = _mean(policy, obs)  # the actor-only path keeps the plain module
+    assert calls == ["STTransformer", "GlobalMLPExtractor"]
+    for a, b in zip(before, after):
+        torch.testing.assert_close(a, b)
+    np.testing.assert_array_equal(mean_before, mean_after)
+    assert set(policy.state_dict()) == keys
+
+
+def test_a_failing_compile_falls_back_once_and_real_errors_propagate(capsys):
+    from mrsan.marl.compiled import _FallbackOnFailure
+
+    plain = torch.nn.Linear(3, 2)
+
+    def broken(x):
+        raise RuntimeError("inductor: no C++ compiler\nlong trace")
+
+    guard = _FallbackOnFailure(plain, broken)
+    x = torch.ones(4, 3)
+    torch.testing.assert_close(guard(x), plain(x))
+    torch.testing.assert_close(guard(x), plain(x))  # stays on the plain module
+    err = capsys.readouterr().err
+    assert err.count("torch.compile failed for Linear (RuntimeError: inductor: no C++ compiler)") == 1
+    with pytest.raises(RuntimeError, match="mat1 and mat2"):  # an error of the input itself
+        _FallbackOnFailure(plain, broken)(torch.ones(4, 5))
+
+
+@pytest.mark.parametrize("actor_cls, centralized, compiled", [
+    (STTransformer, True, ["STTransformer"]), (STTransformer, False, ["STTransformer", "STTransformer"]),
+    (SRNN, True, []), (MLPExtractor, True, [])])
+def test_compile_chooses_the_extractors_that_gain(actor_cls, centralized, compiled):
+    """``train.compile`` compiles only classes with ``compile_pays`` (torch.compile is lazy:
+    nothing is compiled here)."""
+    from mrsan.marl.compiled import compile_extractors
+
+    policy = _model(actor_cls, centralized=centralized).policy
+    assert compile_extractors(policy) == compiled
+    assert len(policy.__dict__.get("_training_extractors") or {}) == len(compiled)

@@ -1,9 +1,11 @@
 """Training throughput: each extractor trained with MAPPO for a fixed env-step budget.
 
 Runs ``mrsan.marl.train.train`` for MLP, SRNN and the ST-transformer on 90° 10&3 (no
-validation, no mid-run checkpoints) in one process, and reports env-steps/s (one Δt of
-the team), agent-steps/s and the ratio to the MLP of the same run. Both vec backends
-can be measured (``--backends``).
+validation, no mid-run checkpoints) in one process with the defaults of ``mrsan train``
+(``--compile`` sets ``train.compile``), and reports env-steps/s (one Δt of the team)
+after the first rollout and update (the rate a long run trains at; one-time costs such as
+compiling are left out, and the whole-run rate is given beside it), agent-steps/s and the
+ratio to the MLP of the same run. Both vec backends can be measured (``--backends``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from mrsan.run_info import write_json
 EXTRACTORS = ("mlp", "srnn", "st_transformer")
 
 
-def _experiment(extractor: str, env_steps: int, backend: str, threads: int, tmp: Path):
+def _experiment(extractor: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False):
     from mrsan.experiment import load_experiment
 
     data = {"name": f"bench_{extractor}", "method": "samarl",
@@ -31,9 +33,26 @@ def _experiment(extractor: str, env_steps: int, backend: str, threads: int, tmp:
             "model": {"extractor": extractor, "centralized_critic": True},
             "train": {"env_steps": env_steps, "eval_episodes": 0, "checkpoint_minutes": 1e6,
                       "progress_bar": False, "vec_backend": backend, "torch_threads": threads}}
+    if compiled:  # otherwise train.compile keeps its default (what `mrsan train` does)
+        data["train"]["compile"] = True
     path = tmp / f"{extractor}_{backend}.yaml"
     path.write_text(yaml.safe_dump(data))
     return load_experiment(path)
+
+
+def steady_env_steps_per_s(progress_csv: Path) -> float | None:
+    """Env-steps/s from SB3's log rows after the first rollout and update, i.e. without the
+    one-time costs (imports, building, compiling), from ``time/env_steps`` and
+    ``time/time_elapsed`` (whole seconds; the window is tens of seconds). None for a run of
+    fewer than 3 rollouts."""
+    import pandas as pd
+
+    log = pd.read_csv(progress_csv)[["time/env_steps", "time/time_elapsed"]].dropna()
+    if len(log) < 3:
+        return None
+    first, last = log.iloc[1], log.iloc[-1]
+    return float((last["time/env_steps"] - first["time/env_steps"])
+                 / max(last["time/time_elapsed"] - first["time/time_elapsed"], 1e-9))
 
 
 def run_train_bench(args: argparse.Namespace) -> int:
@@ -42,24 +61,32 @@ def run_train_bench(args: argparse.Namespace) -> int:
     env_steps = int(getattr(args, "env_steps", None) or 20_000)
     backends = [b for b in (getattr(args, "backends", None) or "supersuit,native").split(",") if b]
     threads = int(getattr(args, "threads", None) or 1)
+    compiled = bool(getattr(args, "compile", False))
     status = sys.stderr if getattr(args, "json", False) else sys.stdout  # --json: stdout is JSON only
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
-               "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads, "runs": []}
+               "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads,
+               "compile": compiled, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for backend in backends:
             rates = {}
             for extractor in EXTRACTORS:
-                exp = _experiment(extractor, env_steps, backend, threads, tmp)
+                exp = _experiment(extractor, env_steps, backend, threads, tmp, compiled)
                 out = train(exp, tmp / f"run_{extractor}_{backend}", progress_bar=False)
                 info = json.loads((out / "run.json").read_text())
-                rates[extractor] = info["env_steps_per_s"]
+                steady = steady_env_steps_per_s(out / "sb3" / "segment_1" / "progress.csv")
+                if steady is None:  # too short to leave the first update out
+                    print(f"{extractor}: fewer than 3 rollouts; the rate below is over the whole run "
+                          "(raise --env-steps)", file=status)
+                    steady = info["env_steps_per_s"]
+                rates[extractor] = steady
                 results["runs"].append({"extractor": extractor, "backend": backend,
                                         "env_steps": info["env_steps"], "wall_s": info["wall_s"],
-                                        "env_steps_per_s": info["env_steps_per_s"],
-                                        "agent_steps_per_s": info["env_steps_per_s"] * 3})
-                print(f"{backend:9s} {extractor:15s} {info['env_steps_per_s']:8.0f} env-steps/s "
-                      f"({info['wall_s']:.1f} s)", flush=True, file=status)
+                                        "env_steps_per_s": steady, "agent_steps_per_s": steady * 3,
+                                        "whole_run_env_steps_per_s": info["env_steps_per_s"]})
+                print(f"{backend:9s} {extractor:15s} {steady:8.0f} env-steps/s after the first update "
+                      f"({info['env_steps_per_s']:.0f} over the whole run of {info['wall_s']:.1f} s)",
+                      flush=True, file=status)
             for r in results["runs"]:
                 if r["backend"] == backend:
                     r["ratio_to_mlp"] = r["env_steps_per_s"] / rates["mlp"]

@@ -38,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env-steps", type=int, help="budget per run (train: default 20000; learn: the stage's)")
     p.add_argument("--backends", default="supersuit,native", help="vec backends to measure (train)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (train)")
+    p.add_argument("--compile", action="store_true", help="train: with train.compile true (default: as mrsan train, eager)")
     p.add_argument("--stages", help="learn: comma-separated stages (default S1,S2,S3,S4)")
     p.add_argument("--seeds", type=int, default=1, help="learn: seeds per stage")
     p.add_argument("--first-seed", type=int, default=0, help="learn: first training seed")

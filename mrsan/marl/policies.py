@@ -36,6 +36,7 @@ from stable_baselines3.common.distributions import (
     StateDependentNoiseDistribution,
 )
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from stable_baselines3.common.utils import is_vectorized_observation, obs_as_tensor
 from stable_baselines3.common.type_aliases import Schedule
@@ -202,6 +203,24 @@ class MAPPOPolicy(ActorCriticPolicy):
                 arrays = {k: np.asarray(v).reshape((batch, *shapes[k])) for k, v in observation.items()}
                 return obs_as_tensor(arrays, self.device), vectorized
         return super().obs_to_tensor(observation)
+
+    # --- training-time extractors -------------------------------------------------
+
+    def set_training_extractors(self, twins: Mapping[int, Any]) -> None:
+        """Callables used in place of the extractors (keyed by ``id``) in ``extract_features``,
+        i.e. in the rollout and the update only (``mrsan.marl.compiled``). A plain dict, so
+        they are neither submodules nor saved."""
+        self.__dict__["_training_extractors"] = dict(twins)
+
+    def extract_features(self, obs, features_extractor: BaseFeaturesExtractor | None = None):
+        twins = self.__dict__.get("_training_extractors")
+        if not twins:
+            return super().extract_features(obs, features_extractor)
+        pre = preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
+        run = lambda m: twins.get(id(m), m)(pre)  # noqa: E731
+        if features_extractor is not None:
+            return run(features_extractor)
+        return run(self.pi_features_extractor), run(self.vf_features_extractor)
 
     # --- parameter groups ---------------------------------------------------------
 

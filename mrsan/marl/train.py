@@ -36,6 +36,7 @@ from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallba
                                   ValidationCallback)
 from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
+from mrsan.marl.compiled import compile_extractors
 from mrsan.marl.train_config import LearnedMethod, PPOConfig, learned_method, with_added_keys
 from mrsan.marl.validation import validation_seeds
 from mrsan.marl.vec import make_vec_env
@@ -105,8 +106,8 @@ class _Run:
 
 
 #: ``train`` keys that may change between segments of one run (the budget is extended by
-#: rerunning with a larger ``--env-steps``; the bar is cosmetic).
-RESUMABLE_TRAIN_CHANGES = ("env_steps", "progress_bar")
+#: rerunning with a larger ``--env-steps``; the bar is cosmetic; compiling changes speed only).
+RESUMABLE_TRAIN_CHANGES = ("env_steps", "progress_bar", "compile")
 
 
 def check_run_folder(run: _Run, resolved: dict, resuming: bool) -> None:
@@ -188,6 +189,10 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
                     seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
                     separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
                     num_humans=exp.env.num_humans)
+    compiled = compile_extractors(model.policy, tc.torch_threads) if tc.compile else []
+    if compiled:
+        print(f"train.compile: {', '.join(compiled)} compiled for rollout and update "
+              "(the first of each takes longer)", flush=True)
     if resuming:
         print(f"resuming {run.out} from {state.env_steps:,} env steps (segment {state.segments})", flush=True)
     model.set_logger(configure(str(run.out / "sb3" / f"segment_{state.segments}"), ["csv", "tensorboard"]))

@@ -96,6 +96,9 @@ class TrainConfig:
     checkpoint_minutes: float = 5.0
     normalize_reward: bool = True
     progress_bar: bool = True
+    compile: bool = False          # torch.compile the ST-transformer for rollout and update:
+                                   # ~1.3x faster after minutes of compiling per new shape
+                                   # (mrsan/marl/compiled.py; same results up to rounding)
 
     def validate(self) -> None:
         for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):

@@ -288,6 +288,7 @@ class STTransformer(BaseFeaturesExtractor):
     """
 
     N_MODALITIES = 5  # self, HS, HT, RS, RT
+    compile_pays = True  # train.compile: Inductor fuses its ~1,700 small ops (mrsan/marl/compiled.py)
 
     def __init__(
         self,
