@@ -1,0 +1,12 @@
+name: samarl_fov90_h10_r5_s0_1e6
+method: samarl
+env:
+  fov_deg: 90
+  num_humans: 10
+  num_robots: 5
+model:
+  extractor: st_transformer
+  centralized_critic: true
+train:
+  env_steps: 10000000
+  compile: true
