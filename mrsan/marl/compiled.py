@@ -7,8 +7,9 @@ training call sites use the compiled modules: the rollout's ``policy.forward`` a
 update's ``evaluate_actions`` (both through ``MAPPOPolicy.extract_features``), whose batch
 sizes are fixed for a run (the vec env's width and the mini-batch), so every graph is
 compiled for static shapes once. Only extractors whose class sets ``compile_pays = True``
-are compiled: the ST-transformer. The MLPs gain nothing, and the SRNN's fused ``nn.GRU``
-becomes slower (per-step ops). Validation, evaluation and export run the plain modules
+are compiled: the ST-transformer, where the minutes of compiling buy the most (the MLPs and
+the SRNN stay eager; an early trial that compiled them too sped them up by less, within this
+machine's run-to-run noise). Validation, evaluation and export run the plain modules
 (their batch sizes vary). The compiled module shares the extractor's parameters, is never
 saved, and changes no result beyond float rounding.
 
