@@ -148,3 +148,27 @@ def test_a_cell_whose_process_dies_is_retried_and_finishes(tmp_path):
     assert killed and outcome == {"samarl_tiny_s0": "done"}
     log = (tmp_path / "s" / "samarl_tiny_s0" / "cell.log").read_text()
     assert log.count("$ ") == 2  # two attempts, the second one finished
+
+
+@pytest.mark.parametrize("policy", ["best", "final"])
+def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path, policy):
+    from mrsan.sweep.cell import CellFailed, cell_args, run_cell
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0], policy=policy,
+                     set={"train.env_steps": 400})
+    cell = expand(load_grid(grid), grid)[0]
+    folder = tmp_path / "s" / cell.name
+    done = run_cell(cell_args(cell), str(folder), ship=str(tmp_path / "ship"))
+    chosen = folder / "train" / policy
+    assert done["policy"] == policy
+    assert done["policy_env_steps"] == json.loads((chosen / "policy.json").read_text())["env_steps"]
+    assert (tmp_path / "ship" / "samarl_tiny.zip").read_bytes() == (chosen / "policy.zip").read_bytes()
+    evaluated = json.loads((folder / "eval" / "run.json").read_text())  # the evaluation read that policy
+    assert evaluated["checkpoint"] == str(chosen) and evaluated["training_seed"] == 0
+    assert evaluated["training_budget"]["env_steps"] == done["policy_env_steps"]
+    if policy == "best":  # a run without best/ (keep_best off) is refused with what to do
+        grid = tiny_grid(tmp_path / "off", methods=["samarl"], seeds=[0],
+                         set={"train.env_steps": 200, "train.keep_best": False})
+        cell = expand(load_grid(grid), grid)[0]
+        with pytest.raises(CellFailed, match="no best/policy.zip"):
+            run_cell(cell_args(cell), str(tmp_path / "off" / "s" / cell.name))

@@ -75,6 +75,8 @@ def test_resume_after_hard_kill_continues_the_curve(tmp_path):
     final = json.loads(state.read_text())
     assert final["segments"] == 2 and final["env_steps"] >= 3000
     assert len(list((out / "sb3").iterdir())) == 2  # each segment keeps its own SB3 logs
+    best = json.loads((out / "best" / "policy.json").read_text())["env_steps"]
+    assert best == final["best_env_steps"] and best in set(curve["env_steps"])
 
 
 def test_resume_refuses_a_different_env(tmp_path):
@@ -207,6 +209,9 @@ def test_repeated_sigkill_at_random_moments_loses_and_duplicates_nothing(tmp_pat
     rollout = 32 * 2 * 2  # decisions x copies x T: one rollout's env steps
     assert steps.diff().dropna().max() <= 500 + rollout  # no validation point lost
     assert not list(out.rglob("*.tmp*"))  # no half-written file left behind
+    best = json.loads((out / "best" / "policy.json").read_text())["env_steps"]  # best/ matches the state
+    assert best == json.loads((out / "checkpoints" / "last_state.json").read_text())["best_env_steps"]
+    assert best in set(steps)
 
 
 def test_interrupted_evaluation_rerun_gives_the_same_episodes(tmp_path):
@@ -221,3 +226,53 @@ def test_interrupted_evaluation_rerun_gives_the_same_episodes(tmp_path):
     proc.wait()
     subprocess.run(base + ["--out", str(tmp_path / "b")], check=True, capture_output=True)
     assert (tmp_path / "a" / "episodes.csv").read_bytes() == (tmp_path / "b" / "episodes.csv").read_bytes()
+
+
+def test_best_policy_is_the_best_validation_point_and_replays_its_numbers(tmp_path):
+    import numpy as np
+
+    from mrsan.marl.callbacks import selection_key
+    from mrsan.marl.checkpoint import load_policy_checkpoint
+    from mrsan.marl.validation import run_validation, validation_seeds
+
+    exp = load_experiment(write_config(tmp_path))
+    out = train(exp, tmp_path / "run")
+    curve = pd.read_csv(out / "curve.csv")
+    keys = [selection_key(r) for r in curve.to_dict("records")]
+    best_row = max(range(len(keys)), key=lambda i: (keys[i], i))  # ties: the later point
+    meta = json.loads((out / "best" / "policy.json").read_text())
+    assert meta["env_steps"] == int(curve["env_steps"].iloc[best_row])
+    assert meta["validation"]["success_rate"] == pytest.approx(curve["success_rate"].iloc[best_row])
+    state = json.loads((out / "checkpoints" / "last_state.json").read_text())
+    assert state["best_env_steps"] == meta["env_steps"]
+    policy, _ = load_policy_checkpoint(out / "best")
+    stats = run_validation(lambda o: policy.predict_local(o, deterministic=True), exp.env,
+                           validation_seeds(exp.env, 8))
+    assert stats["robot_goal_rate"] == pytest.approx(curve["robot_goal_rate"].iloc[best_row])
+    assert stats["mean_return"] == pytest.approx(curve["mean_return"].iloc[best_row])
+    assert np.isfinite(stats["mean_return"])
+
+
+def test_keep_best_can_be_switched_off(tmp_path):
+    out = train(load_experiment(write_config(tmp_path, train={"keep_best": False})), tmp_path / "run")
+    assert (out / "final" / "policy.zip").exists() and not (out / "best").exists()
+
+
+def test_best_keeper_saves_the_checkpoint_before_the_export_and_reconciles():
+    from mrsan.marl.callbacks import BestPolicyKeeper, TrainingState
+
+    calls = []
+    state = TrainingState(env_steps=100)
+    keeper = BestPolicyKeeper(state, lambda: calls.append("checkpoint"), lambda row: calls.append(row["env_steps"]))
+    keeper({"env_steps": 100, "success_rate": 0.5, "robot_goal_rate": 0.6})
+    keeper({"env_steps": 200, "success_rate": 0.5, "robot_goal_rate": 0.5})  # worse goal rate: kept out
+    keeper({"env_steps": 300, "success_rate": 0.5, "robot_goal_rate": 0.6})  # a tie: the later wins
+    assert calls == ["checkpoint", 100, "checkpoint", 300] and state.best_env_steps == 300
+    calls.clear()
+    state.env_steps = 300
+    keeper.reconcile(300, None)  # best/ matches: nothing to do
+    keeper.reconcile(100, {"env_steps": 300})  # stopped between checkpoint and export: exported again
+    assert calls == [300]
+    state.env_steps = 400
+    with pytest.raises(RuntimeError, match="best validation point is 300"):
+        keeper.reconcile(100, {"env_steps": 300})

@@ -12,5 +12,9 @@ seeds: [0]
 # (README, "Interpretations"); seed 0 continued to 1e6 scored 48.4 % on the test suite
 # against 63.0 % at 5e5. The paper's 1e7 does not fit a 2-core machine.
 env_steps: 500000
+# Evaluate and ship each run's best validation point (64 validation cases, disjoint from the
+# 500 test cases; train/best/), not its last: the learned columns peak at 1.5-2e5 env steps and
+# decay afterwards (README, "Interpretations"). `policy: final` evaluates the last policy.
+policy: best
 eval_episodes: 500
 ship: results/checkpoints

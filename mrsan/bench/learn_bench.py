@@ -122,7 +122,7 @@ def summarize_run(run_dir: Path) -> dict:
 def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, runs_root: Path, *,
             env_steps: int | None, eval_every: int | None, eval_episodes: int) -> dict:
     from mrsan.experiment import load_experiment
-    from mrsan.marl.train import resolved_config, train
+    from mrsan.marl.train import RESUMABLE_TRAIN_CHANGES, resolved_config, train
     from mrsan.marl.train_config import learned_method, with_added_keys
 
     data = stage_experiment(stage, method, seed, sections, env_steps, eval_every, eval_episodes)
@@ -135,7 +135,11 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
     saved_path = run_dir / "config.yaml"
     if saved_path.exists():
         saved = with_added_keys(yaml.safe_load(saved_path.read_text()))
-        changed = [k for k in ("env", "model", "ppo", "train") if saved.get(k) != resolved[k]]
+        # settings that change neither the training nor its budget (keep_best, compile, the bar)
+        cosmetic = set(RESUMABLE_TRAIN_CHANGES) - {"env_steps"}
+        same_run = lambda train: {k: v for k, v in (train or {}).items() if k not in cosmetic}  # noqa: E731
+        changed = [k for k in ("env", "model", "ppo") if saved.get(k) != resolved[k]]
+        changed += ["train"] if same_run(saved.get("train")) != same_run(resolved["train"]) else []
         if changed:
             raise ConfigError(f"{run_dir} holds a run with other {'/'.join(changed)} settings than label "
                               f"{label!r} asks for now; pick another --label or delete that folder")

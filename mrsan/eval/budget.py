@@ -23,7 +23,11 @@ def training_budget(checkpoint: str | None, policy: Any = None) -> dict[str, Any
     """
     steps = getattr(policy, "training_env_steps", None) if policy is not None else None
     if isinstance(steps, (int, float)) and steps > 0:
-        return {"env_steps": int(steps), "source": "policy"}
+        out = {"env_steps": int(steps), "source": "policy"}
+        of = getattr(policy, "selected_from_env_steps", None)
+        if isinstance(of, (int, float)) and of > 0:  # the best validation point of a longer run
+            out["best_of_env_steps"] = int(of)
+        return out
     if not checkpoint:
         return None
     ck = Path(checkpoint)
@@ -56,14 +60,15 @@ def training_seed(checkpoint: str | None) -> int | None:
     if not checkpoint:
         return None
     ck = Path(checkpoint)
-    meta_file = ck.with_suffix(".json") if ck.is_file() else ck / "final" / "policy.json"
+    meta_file = ck.with_suffix(".json") if ck.is_file() else next(
+        (f for f in (ck / "final" / "policy.json", ck / "policy.json") if f.is_file()), ck / "final" / "policy.json")
     try:
         meta = json.loads(meta_file.read_text())
     except (OSError, ValueError):
         meta = {}
     if isinstance(meta.get("seed"), int) and not isinstance(meta.get("seed"), bool):
         return int(meta["seed"])
-    run_dir = ck if ck.is_dir() else ck.parent.parent if ck.parent.name == "final" else None
+    run_dir = ck if ck.is_dir() else ck.parent.parent if ck.parent.name in ("final", "best") else None
     if run_dir is not None and (run_dir / "config.yaml").is_file():
         import yaml
 

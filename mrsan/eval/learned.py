@@ -30,6 +30,8 @@ class LearnedPolicy(Policy):
         self.name = str(meta.get("method") or "learned")
         self.action_mode = meta["env"]["action_mode"]
         self.training_env_steps = meta.get("env_steps")
+        # a best-validation policy (train.keep_best): the env steps of the run it was selected from
+        self.selected_from_env_steps = meta.get("selected_from_env_steps")
 
     def check_env(self, env_cfg: EnvConfig) -> None:
         trained = self.meta["env"]

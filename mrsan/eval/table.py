@@ -214,7 +214,10 @@ def budget_text(table: Table, method: str) -> str:
             from mrsan.eval.budget import training_budget
 
             b = training_budget(e.run["checkpoint"])
-        found.append(f"{c}: " + (f"{b['env_steps']:.3g} env steps" if b else "unknown"))
+        text = f"{b['env_steps']:.3g} env steps" if b else "unknown"
+        if b and b.get("best_of_env_steps"):
+            text += f" (best validation point of {b['best_of_env_steps']:.3g})"
+        found.append(f"{c}: {text}")
     return "; ".join(found) if found else "not trained yet"
 
 

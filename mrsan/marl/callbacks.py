@@ -43,6 +43,8 @@ class TrainingState:
     segments: int = 0
     recent_outcomes: list[str] = field(default_factory=list)
     recent_returns: list[float] = field(default_factory=list)  # per-robot mean, raw reward
+    best_key: list[float] | None = None  # (success, robot goal rate) of the best validation point
+    best_env_steps: int | None = None    # where it was (its policy is best/policy.zip)
 
     def train_success_rate(self) -> float | None:
         return float(np.mean([o == "success" for o in self.recent_outcomes])) if self.recent_outcomes else None
@@ -130,11 +132,12 @@ class ValidationCallback(BaseCallback):
     """Every ``every`` env steps, run the fixed validation suite; log it and append to the curve."""
 
     def __init__(self, state: TrainingState, cfg: EnvConfig, seeds: np.ndarray, every: int,
-                 curve: CurveWriter, num_robots: int):
+                 curve: CurveWriter, num_robots: int, on_row=None):
         super().__init__()
         self.state, self.cfg, self.seeds, self.every = state, cfg, seeds, every
         self.curve = curve
         self.num_robots = num_robots
+        self.on_row = on_row  # called with each curve row once it is written (keeping the best policy)
 
     def _predict(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         return self.model.policy.predict_local(obs, deterministic=True)  # actor only, no `global`
@@ -151,6 +154,8 @@ class ValidationCallback(BaseCallback):
             self.logger.record(f"val/{k}", v)
         self.curve.append(row)
         self.state.next_eval_at = self.state.env_steps + self.every
+        if self.on_row is not None:
+            self.on_row(row)
         return row
 
     def _on_rollout_start(self) -> None:
@@ -159,6 +164,44 @@ class ValidationCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+def selection_key(row: dict) -> list[float]:
+    """How validation points are ranked: joint success, then the per-robot goal rate."""
+    return [float(row["success_rate"]), float(row["robot_goal_rate"])]
+
+
+class BestPolicyKeeper:
+    """Keeps the policy of the best validation point so far (``selection_key``; ties go to the later).
+
+    On a new best it first saves a full checkpoint (whose state names the new best), then
+    exports the policy: a run killed between the two resumes from exactly that policy and
+    :meth:`reconcile` writes the export again, so ``best/`` always matches the state.
+    """
+
+    def __init__(self, state: TrainingState, save_checkpoint, export_best):
+        self.state, self.save_checkpoint, self.export_best = state, save_checkpoint, export_best
+
+    def __call__(self, row: dict) -> None:
+        key = selection_key(row)
+        if self.state.best_key is not None and key < list(self.state.best_key):
+            return
+        self.state.best_key, self.state.best_env_steps = key, int(row["env_steps"])
+        self.save_checkpoint()
+        self.export_best(row)
+
+    def reconcile(self, exported_env_steps: int | None, row: dict | None) -> None:
+        """After a resume: re-export when ``best/`` does not hold the state's best policy.
+
+        That happens only when the run stopped between the checkpoint and the export, and
+        then the resumed parameters are that policy (``row``: its curve row)."""
+        best = self.state.best_env_steps
+        if best is None or exported_env_steps == best:
+            return
+        if best != self.state.env_steps or row is None:
+            raise RuntimeError(f"best/ holds the policy of {exported_env_steps} env steps but the run's best "
+                               f"validation point is {best}, which the checkpoint cannot restore")
+        self.export_best(row)
 
 
 class CheckpointCallback(BaseCallback):

@@ -3,8 +3,8 @@
 ``export_policy(model, path, meta)`` writes ``path`` (SB3 ``policy.save``: weights and
 constructor arguments, no optimizer, no rollout data — small enough to ship) and
 ``path.with_suffix('.json')`` (method, env config, training budget, git hash).
-``load_policy_checkpoint(path)`` reads both back and checks them; a run folder, its
-``final/`` folder or a ``.zip`` path are all accepted.
+``load_policy_checkpoint(path)`` reads both back and checks them; a run folder (its final
+policy), its ``final/`` or ``best/`` folder or a ``.zip`` path are all accepted.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def resolve_checkpoint(path: str | Path) -> Path:
     for candidate in (p, p / "final" / POLICY_FILE, p / POLICY_FILE):
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError(f"no policy checkpoint at {str(path)!r}; give a run folder, its final/ folder "
+    raise FileNotFoundError(f"no policy checkpoint at {str(path)!r}; give a run folder, its final/ or best/ folder "
                             f"or a {POLICY_FILE}-style .zip written by mrsan train")
 
 

@@ -15,6 +15,8 @@ Layout of a run folder::
     sb3/segment_K/       SB3 CSV + TensorBoard logs of segment K
     final/model.zip, vecnormalize.pkl   when the budget is reached (full SB3 state)
     final/policy.zip, policy.json       the deployable policy + metadata (what eval loads)
+    best/policy.zip, policy.json        the policy of the best validation point (train.keep_best;
+                                        its metadata holds that point's validation numbers)
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
 
 from mrsan.experiment import Experiment
-from mrsan.marl.callbacks import (CheckpointCallback, CurveWriter, EnvStepCallback, ProgressBarCallback, TrainingState,
-                                  ValidationCallback)
+from mrsan.marl.callbacks import (BestPolicyKeeper, CheckpointCallback, CurveWriter, EnvStepCallback,
+                                  ProgressBarCallback, TrainingState, ValidationCallback)
 from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.compiled import compile_extractors
@@ -100,6 +102,7 @@ class _Run:
         self.config = out / "config.yaml"
         self.run_json = out / "run.json"
         self.final = out / "final"
+        self.best = out / "best"
 
     def has_checkpoint(self) -> bool:
         return self.model.exists() and self.state.exists()
@@ -107,7 +110,7 @@ class _Run:
 
 #: ``train`` keys that may change between segments of one run (the budget is extended by
 #: rerunning with a larger ``--env-steps``; the bar is cosmetic; compiling changes speed only).
-RESUMABLE_TRAIN_CHANGES = ("env_steps", "progress_bar", "compile")
+RESUMABLE_TRAIN_CHANGES = ("env_steps", "progress_bar", "compile", "keep_best")
 
 
 def check_run_folder(run: _Run, resolved: dict, resuming: bool) -> None:
@@ -189,6 +192,13 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
                     seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
                     separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
                     num_humans=exp.env.num_humans)
+    warm_start = None
+    if tc.init_actor_from and not resuming:
+        from mrsan.marl.warm_start import init_actor_from
+
+        warm_start = init_actor_from(model.policy, tc.init_actor_from, resolved["model"])
+        print(f"train.init_actor_from: actor ({warm_start['tensors']} tensors) from {warm_start['source']} "
+              f"({warm_start['source_env_steps']} env steps); the critic starts fresh", flush=True)
     compiled = compile_extractors(model.policy, tc.torch_threads) if tc.compile else []
     if compiled:
         print(f"train.compile: {', '.join(compiled)} compiled for rollout and update "
@@ -200,13 +210,28 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
     info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
     info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
+    if warm_start is not None:
+        info["init_actor_from"] = warm_start
     write_json(run.run_json, info)
 
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
     seeds = validation_seeds(exp.env, tc.eval_episodes)
     save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
+    policy_meta = lambda: dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],  # noqa: E731
+                               seed=tc.seed, env_steps=state.env_steps,
+                               agent_steps=state.env_steps * exp.env.num_robots,
+                               wall_s=round(state.wall_s, 1), git=provenance()["git"])
+    keeper = None
+    if tc.keep_best:
+        export_best = lambda row: export_policy(  # noqa: E731
+            model.policy, run.best / POLICY_FILE,
+            policy_meta() | {"selected": "best validation point", "validation": _jsonable(row)})
+        keeper = BestPolicyKeeper(state, save, export_best)
+        if resuming:
+            keeper.reconcile(_exported_env_steps(run.best), _curve_row(run.curve, state.best_env_steps))
     step_cb = EnvStepCallback(state, tc.num_copies, exp.env.num_robots)
-    val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots)
+    val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots,
+                                on_row=keeper)
     bar = ProgressBarCallback(state, tc.env_steps, tc.progress_bar if progress_bar is None else progress_bar)
     callbacks = CallbackList([step_cb, val_cb, CheckpointCallback(state, save, tc.checkpoint_minutes), bar])
 
@@ -235,16 +260,47 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     run.final.mkdir(exist_ok=True)
     shutil.copy2(run.model, run.final / "model.zip")
     shutil.copy2(run.vecnorm, run.final / "vecnormalize.pkl")
-    export_policy(model.policy, run.final / POLICY_FILE,
-                  dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],
-                       seed=tc.seed, env_steps=state.env_steps,
-                       agent_steps=state.env_steps * exp.env.num_robots,
-                       wall_s=round(state.wall_s, 1), git=provenance()["git"]))
+    export_policy(model.policy, run.final / POLICY_FILE, policy_meta())
+    if keeper is not None and (run.best / "policy.json").is_file():  # the run it was selected from
+        best_meta = json.loads((run.best / "policy.json").read_text())
+        write_json(run.best / "policy.json", best_meta | {"selected_from_env_steps": state.env_steps})
     info = json.loads(run.run_json.read_text())
     info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
                 wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))
     write_json(run.run_json, info)
     return run.out
+
+
+def _exported_env_steps(best_dir: Path) -> int | None:
+    """The env steps of the policy in ``best/`` (None when there is none)."""
+    try:
+        return int(json.loads((best_dir / "policy.json").read_text())["env_steps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _curve_row(path: Path, env_steps: int | None) -> dict | None:
+    """The curve row written at ``env_steps`` (None when there is none)."""
+    if env_steps is None or not path.exists():
+        return None
+    import csv
+
+    with path.open() as fh:
+        rows = [r for r in csv.DictReader(fh) if int(float(r["env_steps"])) == env_steps]
+    return rows[-1] if rows else None
+
+
+def _jsonable(row: dict) -> dict:
+    """A curve row with numbers as numbers (rows read back from curve.csv hold strings)."""
+    out = {}
+    for k, v in row.items():
+        try:
+            x = float(v) if v not in ("", None) else None
+        except (TypeError, ValueError):
+            out[k] = v
+            continue
+        out[k] = None if x is None or not math.isfinite(x) else x
+    return out
 
 
 def _curve_rows(path: Path) -> int:

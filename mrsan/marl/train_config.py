@@ -99,6 +99,10 @@ class TrainConfig:
     compile: bool = False          # torch.compile the ST-transformer for rollout and update:
                                    # ~1.3x faster after minutes of compiling per new shape
                                    # (mrsan/marl/compiled.py; same results up to rounding)
+    init_actor_from: str | None = None  # a policy checkpoint whose actor starts this run (the
+                                   # critic starts fresh; mrsan/marl/warm_start.py), e.g. a curriculum
+    keep_best: bool = True         # keep the policy of the best validation point in best/
+                                   # (success, then per-robot goal rate; ties go to the later)
 
     def validate(self) -> None:
         for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):
@@ -110,7 +114,7 @@ class TrainConfig:
 
 #: Keys added after run folders were first written, with the value such a run used: a saved
 #: ``config.yaml`` without the key is read with it (so resuming or reading back old runs works).
-ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}}
+ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}, "train": {"init_actor_from": None}}
 
 
 def with_added_keys(saved: dict[str, Any]) -> dict[str, Any]:

@@ -5,7 +5,7 @@ disk and a killed driver loses nothing::
 
     cell.json         the cell (method, configuration, seed, overrides, budget)
     experiment.yaml   the resolved experiment file the trainer reads
-    train/            the ``mrsan train`` run folder (checkpoints, curve.csv, final/policy.zip)
+    train/            the ``mrsan train`` run folder (checkpoints, curve.csv, final/ and best/policy.zip)
     eval/             the ``mrsan eval`` folder on the test suite (episodes.csv, summary.json)
     done.json         written last, when the evaluation has finished: the cell is done
     lock              pid and host of the process running the cell (stale when that pid is gone)
@@ -120,7 +120,8 @@ def prepare(cell: Cell, folder: Path) -> None:
     write_json(folder / CELL_FILE, {"name": cell.name, "method": cell.method, "config": cell.config,
                                     "seed": cell.seed, "variant": cell.variant, "group": cell.group,
                                     "experiment": str(cell.experiment), "overrides": cell.overrides,
-                                    "env_steps": cell.env_steps, "eval_episodes": cell.eval_episodes})
+                                    "env_steps": cell.env_steps, "eval_episodes": cell.eval_episodes,
+                                    "policy": cell.policy})
     write_cell(cell, folder)
 
 
@@ -160,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.folder)
     saved = json.loads((out / CELL_FILE).read_text())
     cell = Cell(**{k: saved[k] for k in ("name", "method", "config", "seed", "variant", "overrides", "env_steps",
-                                         "eval_episodes")}, experiment=Path(saved["experiment"]))
+                                         "eval_episodes")}, experiment=Path(saved["experiment"]),
+                policy=saved.get("policy", "final"))  # cells written before `policy` existed: final
     (out / LOCK_FILE).write_text(f"{os.getpid()} {socket.gethostname()}\n")
     started = time.time()
     try:
@@ -171,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
             raise CellFailed(f"mrsan {' '.join(train)} failed")
         (out / "eval" / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
         evaluate = ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
-                    str(_checkpoint(out / "train", cell.method)), "--episodes", str(cell.eval_episodes),
+                    str(_checkpoint(out / "train", cell.method, cell.policy)), "--episodes", str(cell.eval_episodes),
                     "--workers", "1", "--out", str(out / "eval")]
         if cli(evaluate):
             raise CellFailed(f"mrsan {' '.join(evaluate)} failed")
@@ -179,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
         done = {"name": cell.name, "success_rate": summary["metrics"]["success_rate"]["value"],
                 "env_steps": env_steps_done(out), "wall_s": round(time.time() - started, 1),
                 "host": socket.gethostname()}
+        if cell.method != "cadrl":
+            meta = json.loads((_checkpoint(out / "train", cell.method, cell.policy) / "policy.json").read_text())
+            done.update(policy=cell.policy, policy_env_steps=meta["env_steps"])
         if args.ship:
             done["shipped"] = ship_policy(cell, out, Path(args.ship))
         write_json(out / DONE_FILE, done)
@@ -203,10 +208,14 @@ def _set_aside_unresumable(train_dir: Path, method: str) -> None:
     print(f"{train_dir} had no resumable checkpoint; kept as {aside.name}, training starts over", flush=True)
 
 
-def _checkpoint(train_dir: Path, method: str) -> Path:
-    """The trained policy file of a run folder (CADRL writes a ``.pt``; learned methods a run folder)."""
+def _checkpoint(train_dir: Path, method: str, policy: str = "final") -> Path:
+    """The trained policy of a run folder: CADRL's ``.pt``; a learned run's ``final/`` or ``best/``."""
     if method != "cadrl":
-        return train_dir
+        folder = train_dir / policy
+        if not (folder / "policy.zip").is_file():
+            raise CellFailed(f"{train_dir} has no {policy}/policy.zip (a run trained before train.keep_best "
+                             "has no best/: retrain it, or set `policy: final` in the grid file)")
+        return folder
     found = sorted(train_dir.glob("*.pt"))
     if not found:
         raise CellFailed(f"{train_dir} has no CADRL policy (.pt) after training")
@@ -225,7 +234,7 @@ def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
         dst = ship / f"{stem}_{cell.config}{suffix}.pt"
         shutil.copy2(src, dst)
     else:
-        src = folder / "train" / "final" / "policy.zip"
+        src = _checkpoint(folder / "train", cell.method, cell.policy) / "policy.zip"
         dst = ship / f"{stem}_{cell.config}{suffix}.zip"
         shutil.copy2(src, dst)
         shutil.copy2(src.with_suffix(".json"), dst.with_suffix(".json"))

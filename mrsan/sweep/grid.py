@@ -12,6 +12,8 @@ A grid file names::
     grid: {ppo.minibatches: [4, 8]}   # SECTION.KEY: [values]: one cell per combination
     ship: results/checkpoints         # optional (relative to the repository): copy each finished policy there, named as
                                       #   mrsan table1 expects (<file>_<config>[_s<K>].zip)
+    policy: best                      # learned cells: evaluate and ship the policy of the best validation
+                                      #   point (train/best/, the default) or the last one (final)
 
 Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
 folder ``<sweep>/<cell name>/``; :func:`expand` lists the cells (the first seed of every
@@ -25,7 +27,7 @@ import itertools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from mrsan.typed_config import ConfigError, from_mapping, load_yaml
 from mrsan.run_info import repository_root, write_atomic
@@ -46,6 +48,7 @@ class GridFile:
     set: dict[str, Any] = field(default_factory=dict)
     grid: dict[str, Any] = field(default_factory=dict)
     ship: str | None = None
+    policy: Literal["best", "final"] = "best"
     cpus_per_cell: float = 1.0            # Ray resources of one cell
     gpus_per_cell: float = 0.0
 
@@ -63,6 +66,7 @@ class Cell:
     overrides: dict[str, dict[str, Any]]  # section -> key -> value (set + variant)
     env_steps: int | None
     eval_episodes: int
+    policy: str = "final"                 # learned cells: which policy is evaluated and shipped
 
     @property
     def group(self) -> str:
@@ -145,7 +149,7 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
                 overrides.setdefault(section, {})[name] = value
             tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
             cells.append(Cell(f"{method}_{config}{tag}_s{seed}", method, config, int(seed), variant,
-                              experiment, overrides, grid.env_steps, grid.eval_episodes))
+                              experiment, overrides, grid.env_steps, grid.eval_episodes, grid.policy))
     return cells
 
 
