@@ -172,3 +172,40 @@ def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path, 
         cell = expand(load_grid(grid), grid)[0]
         with pytest.raises(CellFailed, match="no best/policy.zip"):
             run_cell(cell_args(cell), str(tmp_path / "off" / "s" / cell.name))
+
+
+def test_a_curriculum_cell_waits_for_its_source_and_starts_from_its_evaluated_policy(tmp_path):
+    from mrsan.sweep.run import run_sweep
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0], configs=["tiny3", "tiny"],
+                     curriculum={"tiny3": "tiny"}, curriculum_set={"ppo.critic_warmup_env_steps": 100})
+    small = {"extractor": "st_transformer", "extractor_kwargs": {"d_model": 8, "features_dim": 16}}
+    for config, robots in (("tiny", 2), ("tiny3", 3)):
+        exp = dict(TINY, name=f"samarl_{config}", method="samarl", model=small,
+                   env=dict(TINY["env"], num_robots=robots))
+        (tmp_path / "configs" / f"samarl_{config}.yaml").write_text(yaml.safe_dump(exp))
+    assert [c.name for c in expand(load_grid(grid), grid)] == ["samarl_tiny_s0", "samarl_tiny3_s0"]
+    outcome = run_sweep(grid, out=tmp_path / "s", live=False, max_parallel=2)
+    assert outcome == {"samarl_tiny_s0": "done", "samarl_tiny3_s0": "done"}
+    source, target = tmp_path / "s" / "samarl_tiny_s0", tmp_path / "s" / "samarl_tiny3_s0"
+    started = json.loads((target / "train" / "run.json").read_text())["init_actor_from"]
+    assert started["source"] == str((source / "train" / "best").resolve())
+    assert started["source_env"]["num_robots"] == 2
+    assert json.loads((source / "train" / "run.json").read_text())["segments"][-1]["start_env_steps"] == 0
+    experiments = {c: yaml.safe_load((tmp_path / "s" / f"samarl_{c}_s0" / "experiment.yaml").read_text())
+                   for c in ("tiny", "tiny3")}
+    assert experiments["tiny3"]["ppo"]["critic_warmup_env_steps"] == 100
+    assert "critic_warmup_env_steps" not in experiments["tiny"]["ppo"]
+    assert "init_actor_from" not in experiments["tiny"]["train"]
+    # the target started only once its source was done
+    assert (source / "done.json").stat().st_mtime < (target / "train" / "config.yaml").stat().st_mtime
+
+
+def test_a_curriculum_naming_an_unknown_or_chained_source_is_refused(tmp_path):
+    grid = tiny_grid(tmp_path, methods=["samarl"], curriculum={"tiny": "elsewhere"})
+    with pytest.raises(ConfigError, match="curriculum: source 'elsewhere' is not one of configs"):
+        load_grid(grid)
+    raw = yaml.safe_load(grid.read_text()) | {"configs": ["a", "b", "c"], "curriculum": {"a": "b", "b": "c"}}
+    grid.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match="chains are not supported"):
+        load_grid(grid)

@@ -26,12 +26,17 @@ def run(tmp_path, name, robots, **train_keys):
     return train(load_experiment(path), tmp_path / name)
 
 
+@pytest.fixture(scope="module")
+def three(tmp_path_factory):
+    """One 3-robot run every test starts from."""
+    return run(tmp_path_factory.mktemp("source"), "three", 3)
+
+
 def actor(state):
     return {k: v for k, v in state.items() if k.startswith(ACTOR_PREFIXES)}
 
 
-def test_a_five_robot_actor_starts_from_a_three_robot_policy_and_the_critic_stays_its_own(tmp_path):
-    three = run(tmp_path, "three", 3)
+def test_a_five_robot_actor_starts_from_a_three_robot_policy_and_the_critic_stays_its_own(tmp_path, three):
     five = run(tmp_path, "five", 5, init_actor_from=str(three / "final"))
     info = json.loads((five / "run.json").read_text())["init_actor_from"]
     assert info["tensors"] > 10 and info["source_env"]["num_robots"] == 3
@@ -46,8 +51,7 @@ def test_a_five_robot_actor_starts_from_a_three_robot_policy_and_the_critic_stay
         assert torch.equal(after[name], tensor), name
 
 
-def test_a_source_of_another_architecture_is_a_one_line_error(tmp_path):
-    three = run(tmp_path, "three", 3)
+def test_a_source_of_another_architecture_is_a_one_line_error(three):
     _, meta = load_policy_checkpoint(three / "final")
     target, _ = load_policy_checkpoint(three / "final")
     with pytest.raises(ConfigError, match=r"model.extractor='st_transformer' differs from this run's 'mlp'"):
@@ -68,3 +72,19 @@ def test_an_mlp_actor_of_another_team_size_does_not_fit(tmp_path):
         data["train"]["init_actor_from"] = str(tmp_path / "mlp2" / "final")
         path.write_text(yaml.safe_dump(data | {"name": "mlp3", "env": {"num_robots": 3, "num_humans": 3}}))
         train(load_experiment(path), tmp_path / "mlp3")
+
+
+def test_a_critic_warmup_keeps_the_started_actor_unchanged_while_the_critic_learns(tmp_path, three):
+    data = json.loads(json.dumps(BASE)) | {"name": "warm", "env": {"num_robots": 3, "num_humans": 3}}
+    data["train"]["init_actor_from"] = str(three / "final")
+    data["ppo"]["critic_warmup_env_steps"] = 10_000  # longer than the run: the actor never trains
+    path = tmp_path / "warm.yaml"
+    path.write_text(yaml.safe_dump(data))
+    warm = train(load_experiment(path), tmp_path / "warm")
+    source, _ = load_policy_checkpoint(three / "final")
+    target, _ = load_policy_checkpoint(warm / "final")
+    after = target.state_dict()
+    for name, tensor in actor(source.state_dict()).items():
+        assert torch.equal(after[name], tensor), name
+    progress = (warm / "sb3" / "segment_1" / "progress.csv").read_text()
+    assert "train/actor_frozen" in progress and "train/value_loss" in progress

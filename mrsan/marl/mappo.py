@@ -14,7 +14,11 @@ rollout buffer). Two options make it differ from SB3's:
   ``max_grad_norm`` separately (MAPPO), so a large value gradient does not throttle the
   actor's step (SB3 clips the joint norm).
 
-With both options off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
+* ``critic_warmup_updates``: for the first K updates only the value loss is minimised and
+  the actor is left as it is (a run whose actor starts from another policy,
+  ``train.init_actor_from``, would otherwise be steered by a critic that knows nothing yet).
+
+With all three off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
 statistics (approximate KL, policy std, clip fraction, …) are kept in ``last_update``
 for the training curve.
 """
@@ -50,26 +54,32 @@ class MAPPO(PPO):
 
     :param active_masks: leave parked robots' samples out of the policy and entropy terms
     :param separate_grad_clip: clip the actor's and the critic's gradient norms separately
+    :param critic_warmup_updates: updates at the start that train the critic only
     :param num_robots: N (to read the at-goal flags in ``global``)
     :param num_humans: M (ditto)
     All other arguments are SB3 ``PPO``'s.
     """
 
     def __init__(self, *args, active_masks: bool = False, separate_grad_clip: bool = False,
-                 num_robots: int = 1, num_humans: int = 0, **kwargs):
+                 critic_warmup_updates: int = 0, num_robots: int = 1, num_humans: int = 0, **kwargs):
         self.active_masks = bool(active_masks)
+        self.critic_warmup_updates = int(critic_warmup_updates)
         self.separate_grad_clip = bool(separate_grad_clip)
         self.num_robots, self.num_humans = int(num_robots), int(num_humans)
         self.last_update: dict[str, float] = {}
         super().__init__(*args, **kwargs)
 
     def train(self) -> None:
-        if not (self.active_masks or self.separate_grad_clip):
+        if not (self.active_masks or self.separate_grad_clip or self.critic_warming_up()):
             super().train()
             self._remember_sb3_stats()
         else:
             self._masked_train()
         self._check_finite()
+
+    def critic_warming_up(self) -> bool:
+        """True while the update about to run trains the critic only."""
+        return self._n_updates // max(self.n_epochs, 1) < getattr(self, "critic_warmup_updates", 0)
 
     def _check_finite(self) -> None:
         """Raise ``TrainingDiverged`` naming the first non-finite parameter (checked after every update)."""
@@ -93,6 +103,7 @@ class MAPPO(PPO):
         policy.set_training_mode(True)
         self._update_learning_rate(policy.optimizer)
         clip_range = self.clip_range(self._current_progress_remaining)
+        actor_weight = 0.0 if self.critic_warming_up() else 1.0  # 0: the actor gets no gradient
         if self.separate_grad_clip:  # MAPPOPolicy: actor and critic share no parameter
             actor_params, critic_params = policy.actor_parameters(), policy.critic_parameters()
 
@@ -121,7 +132,7 @@ class MAPPO(PPO):
                 entropy_loss = -_masked_mean(entropy if entropy is not None else -log_prob, mask)
                 value_loss = F.mse_loss(batch.returns, values)  # parked robots still get the team bonus
 
-                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+                loss = actor_weight * (policy_loss + self.ent_coef * entropy_loss) + self.vf_coef * value_loss
                 if not th.isfinite(loss):
                     raise TrainingDiverged(f"training stopped: the loss became {float(loss)} in update "
                                            f"{self._n_updates // max(self.n_epochs, 1) + 1} (policy "
@@ -156,4 +167,5 @@ class MAPPO(PPO):
             self.logger.record(f"train/{k}", v)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/clip_range", clip_range)
+        self.logger.record("train/actor_frozen", 1.0 - actor_weight)
         self.last_update = stats

@@ -191,6 +191,8 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
                     normalize_advantage=pc.normalize_advantage, policy_kwargs=policy_kwargs(method),
                     seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
                     separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
+                    critic_warmup_updates=math.ceil(pc.critic_warmup_env_steps
+                                                    / (pc.n_steps * tc.num_copies * exp.env.steps_per_decision)),
                     num_humans=exp.env.num_humans)
     warm_start = None
     if tc.init_actor_from and not resuming:

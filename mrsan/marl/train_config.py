@@ -54,6 +54,9 @@ class PPOConfig:
     normalize_advantage: bool = True
     # per-decision discount: gamma ** decision_interval in macro mode (semi-MDP)
     semi_mdp_discount: bool = True
+    # env steps at the start during which only the critic trains (the actor is kept as it is;
+    # for a run whose actor starts from another policy, train.init_actor_from)
+    critic_warmup_env_steps: int = 0
 
     def validate(self) -> None:
         if self.n_steps < 2:
@@ -62,6 +65,8 @@ class PPOConfig:
             raise ConfigError(f"minibatches={self.minibatches} must be >= 1")
         if self.n_epochs < 1:
             raise ConfigError(f"n_epochs={self.n_epochs} must be >= 1")
+        if self.critic_warmup_env_steps < 0:
+            raise ConfigError(f"critic_warmup_env_steps={self.critic_warmup_env_steps} must be >= 0")
         if not self.learning_rate > 0:
             raise ConfigError(f"learning_rate={self.learning_rate} must be > 0")
 
@@ -114,7 +119,8 @@ class TrainConfig:
 
 #: Keys added after run folders were first written, with the value such a run used: a saved
 #: ``config.yaml`` without the key is read with it (so resuming or reading back old runs works).
-ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}, "train": {"init_actor_from": None}}
+ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}, "train": {"init_actor_from": None},
+                                          "ppo": {"critic_warmup_env_steps": 0}}
 
 
 def with_added_keys(saved: dict[str, Any]) -> dict[str, Any]:

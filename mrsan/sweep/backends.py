@@ -22,7 +22,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable
 
-from mrsan.sweep.cell import cell_args, die_with_parent, run_cell
+from mrsan.sweep.cell import cell_args, die_with_parent, pop_ready, run_cell
 from mrsan.sweep.grid import Cell
 
 Report = Callable[[str, str, dict[str, Any]], None]
@@ -50,7 +50,9 @@ def run_local(cells: list[Cell], root: Path, *, max_parallel: int | None, retrie
     try:
         while pending or running:
             while pending and len(running) < parallel:
-                cell = pending.pop(0)
+                cell = pop_ready(pending, root, {c.name for c in running.values()})
+                if cell is None:  # curriculum cells wait for their source cells
+                    break
                 attempts[cell.name] += 1
                 try:
                     fut = pool.submit(run_cell, cell_args(cell), str(root / cell.name), ship)
@@ -96,7 +98,9 @@ def run_ray(cells: list[Cell], root: Path, *, address: str | None, max_parallel:
     try:
         while pending or running:
             while pending and len(running) < parallel:
-                cell = pending.pop(0)
+                cell = pop_ready(pending, root, {c.name for c in running.values()})
+                if cell is None:  # curriculum cells wait for their source cells
+                    break
                 running[task.remote(cell_args(cell), str(root / cell.name), ship)] = cell
                 report(cell.name, "running", {})
             ready, _ = ray.wait(list(running), num_returns=1, timeout=2.0)

@@ -4,7 +4,8 @@ A cell's folder ``<sweep>/<cell>/`` holds everything about it, so the sweep's st
 disk and a killed driver loses nothing::
 
     cell.json         the cell (method, configuration, seed, overrides, budget)
-    experiment.yaml   the resolved experiment file the trainer reads
+    experiment.yaml   the resolved experiment file the trainer reads (a curriculum cell's names the
+                      policy of its source cell in train.init_actor_from)
     train/            the ``mrsan train`` run folder (checkpoints, curve.csv, final/ and best/policy.zip)
     eval/             the ``mrsan eval`` folder on the test suite (episodes.csv, summary.json)
     done.json         written last, when the evaluation has finished: the cell is done
@@ -114,14 +115,32 @@ def _run(cmd: list[str], log: Path) -> None:
         raise CellFailed(f"`{' '.join(cmd[2:])}` exited with {code}:\n{tail}")
 
 
+def source_policy(cell: Cell, folder: Path) -> Path | None:
+    """Where the policy a curriculum cell starts from is (or will be): the source cell's
+    evaluated policy, ``<sweep>/<source>/train/<best|final>`` (None for other cells)."""
+    if not cell.init_from:
+        return None
+    source = folder.parent / cell.init_from
+    policy = cell.policy
+    if is_done(source):  # a source finished before `policy` existed evaluated its final policy
+        policy = json.loads((source / DONE_FILE).read_text()).get("policy", "final")
+    return source / "train" / policy
+
+
 def prepare(cell: Cell, folder: Path) -> None:
     """Write the cell's description and experiment file (checked, so a bad override fails here)."""
     folder.mkdir(parents=True, exist_ok=True)
+    start = source_policy(cell, folder)
+    if start is not None:
+        from dataclasses import replace
+
+        train = {**cell.overrides.get("train", {}), "init_actor_from": str(start.resolve())}
+        cell = replace(cell, overrides={**cell.overrides, "train": train})
     write_json(folder / CELL_FILE, {"name": cell.name, "method": cell.method, "config": cell.config,
                                     "seed": cell.seed, "variant": cell.variant, "group": cell.group,
                                     "experiment": str(cell.experiment), "overrides": cell.overrides,
                                     "env_steps": cell.env_steps, "eval_episodes": cell.eval_episodes,
-                                    "policy": cell.policy})
+                                    "policy": cell.policy, "init_from": cell.init_from})
     write_cell(cell, folder)
 
 
@@ -162,10 +181,13 @@ def main(argv: list[str] | None = None) -> int:
     saved = json.loads((out / CELL_FILE).read_text())
     cell = Cell(**{k: saved[k] for k in ("name", "method", "config", "seed", "variant", "overrides", "env_steps",
                                          "eval_episodes")}, experiment=Path(saved["experiment"]),
-                policy=saved.get("policy", "final"))  # cells written before `policy` existed: final
+                policy=saved.get("policy", "final"),  # cells written before `policy` existed: final
+                init_from=saved.get("init_from"))
     (out / LOCK_FILE).write_text(f"{os.getpid()} {socket.gethostname()}\n")
     started = time.time()
     try:
+        if cell.init_from and not is_done(out.parent / cell.init_from):
+            raise CellFailed(f"{cell.name} starts from the policy of {cell.init_from}, which is not done yet")
         _set_aside_unresumable(out / "train", cell.method)
         train = ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
                  "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
@@ -239,6 +261,19 @@ def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
         shutil.copy2(src, dst)
         shutil.copy2(src.with_suffix(".json"), dst.with_suffix(".json"))
     return str(dst)
+
+
+def pop_ready(pending: list[Cell], root: Path, running: set[str]) -> Cell | None:
+    """Take the first pending cell that may start now, or None while every one waits.
+
+    A curriculum cell waits while its source cell is pending or running (``running``: names);
+    once the source is done it may start, and if the source failed (or is not in this sweep)
+    it starts and fails at once, saying which source it needs."""
+    waiting = running | {c.name for c in pending}
+    for i, cell in enumerate(pending):
+        if not cell.init_from or is_done(root / cell.init_from) or cell.init_from not in waiting:
+            return pending.pop(i)
+    return None
 
 
 def cell_args(cell: Cell) -> dict[str, Any]:

@@ -14,6 +14,10 @@ A grid file names::
                                       #   mrsan table1 expects (<file>_<config>[_s<K>].zip)
     policy: best                      # learned cells: evaluate and ship the policy of the best validation
                                       #   point (train/best/, the default) or the last one (final)
+    curriculum: {fov90_h10_r5: fov90_h10_r3}   # optional: these configurations' cells start their actor
+                                      #   (train.init_actor_from) from the evaluated policy of the cell of the
+                                      #   same method, seed and variant on the source configuration, which
+                                      #   runs first; curriculum_set: {SECTION.KEY: value} applies to them only
 
 Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
 folder ``<sweep>/<cell name>/``; :func:`expand` lists the cells (the first seed of every
@@ -49,6 +53,8 @@ class GridFile:
     grid: dict[str, Any] = field(default_factory=dict)
     ship: str | None = None
     policy: Literal["best", "final"] = "best"
+    curriculum: dict[str, str] = field(default_factory=dict)  # configuration -> source configuration
+    curriculum_set: dict[str, Any] = field(default_factory=dict)
     cpus_per_cell: float = 1.0            # Ray resources of one cell
     gpus_per_cell: float = 0.0
 
@@ -67,6 +73,7 @@ class Cell:
     env_steps: int | None
     eval_episodes: int
     policy: str = "final"                 # learned cells: which policy is evaluated and shipped
+    init_from: str | None = None          # the cell (same sweep) whose evaluated policy starts this actor
 
     @property
     def group(self) -> str:
@@ -105,6 +112,15 @@ def load_grid(path: str | Path) -> GridFile:
         _split_key(key, f"{path}: grid")
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{path}: grid: {key}: must be a non-empty list of values, got {values!r}")
+    for target, source in grid.curriculum.items():
+        for what, config in (("configuration", target), ("source", source)):
+            if config not in grid.configs:
+                raise ConfigError(f"{path}: curriculum: {what} {config!r} is not one of configs {list(grid.configs)}")
+        if source in grid.curriculum:
+            raise ConfigError(f"{path}: curriculum: source {source!r} starts from {grid.curriculum[source]!r} "
+                              "itself; chains are not supported")
+    for key in grid.curriculum_set:
+        _split_key(key, f"{path}: curriculum_set")
     if grid.env_steps is not None and grid.env_steps < 1:
         raise ConfigError(f"{path}: env_steps={grid.env_steps} must be >= 1")
     if grid.eval_episodes < 1:
@@ -137,19 +153,24 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
     keys = list(grid.grid)
     variants = [dict(zip(keys, combo)) for combo in itertools.product(*(grid.grid[k] for k in keys))]
     cells = []
+    # curriculum sources before the configurations that start from them (otherwise the file's order)
+    configs = sorted(grid.configs, key=lambda c: c in grid.curriculum)
     for seed in grid.seeds:
-        for method, config, variant in itertools.product(grid.methods, grid.configs, variants):
+        for method, config, variant in itertools.product(grid.methods, configs, variants):
             experiment = folder / f"{method.replace('-', '_')}_{config}.yaml"
             if not experiment.is_file():
                 raise ConfigError(f"method {method!r} with configuration {config!r} needs the experiment file "
                                   f"{experiment}, which does not exist")
             overrides: dict[str, dict[str, Any]] = {}
-            for key, value in {**grid.set, **variant}.items():
+            extra = grid.curriculum_set if config in grid.curriculum else {}
+            for key, value in {**grid.set, **extra, **variant}.items():
                 section, name = _split_key(key, "grid")
                 overrides.setdefault(section, {})[name] = value
             tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
+            source = grid.curriculum.get(config) if method != "cadrl" else None
             cells.append(Cell(f"{method}_{config}{tag}_s{seed}", method, config, int(seed), variant,
-                              experiment, overrides, grid.env_steps, grid.eval_episodes, grid.policy))
+                              experiment, overrides, grid.env_steps, grid.eval_episodes, grid.policy,
+                              f"{method}_{source}{tag}_s{seed}" if source else None))
     return cells
 
 
