@@ -16,5 +16,11 @@ env_steps: 500000
 # 500 test cases; train/best/), not its last: the learned columns peak at 1.5-2e5 env steps and
 # decay afterwards (README, "Interpretations"). `policy: final` evaluates the last policy.
 policy: best
+# 90° 10&5 from scratch stays at 0 % (SAMARL and SAMARL-SRNN, seed 0, 5e5 env steps; SAMARL to 1e6:
+# results/runs/table1_scratch/), while the 90° 10&3 policy already reaches 42 % on its
+# validation cases with five robots. So each 90° 10&5 cell starts its actor from the
+# evaluated policy of the same method and seed on 90° 10&3 (run first), then trains its
+# own budget (README, "Interpretations": curriculum).
+curriculum: {fov90_h10_r5: fov90_h10_r3}
 eval_episodes: 500
 ship: results/checkpoints
