@@ -42,6 +42,11 @@ def test_a_five_robot_actor_starts_from_a_three_robot_policy_and_the_critic_stay
     assert info["tensors"] > 10 and info["source_env"]["num_robots"] == 3
     source, _ = load_policy_checkpoint(three / "final")
     target, meta = load_policy_checkpoint(five / "final")  # trained on after the warm start
+    assert meta["init_actor_from"]["source_env"]["num_robots"] == 3  # the policy says where it started
+    from mrsan.eval.table import _warm_start
+
+    assert _warm_start(str(five / "final" / "policy.zip")).endswith(
+        f"3&3 policy of {info['source_env_steps']:.3g} env steps")
     critic_before = {k: v.clone() for k, v in target.state_dict().items() if not k.startswith(ACTOR_PREFIXES)}
     init_actor_from(target, str(three / "final"), meta["model"])
     after = target.state_dict()

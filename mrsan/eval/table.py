@@ -202,6 +202,28 @@ def _f(x: float | None, digits: int = 1) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
 
 
+def _warm_start(checkpoint: str | None) -> str | None:
+    """'<the source's team> (<its env steps>)' for a policy whose actor started from another
+    (``train.init_actor_from``, recorded in the policy's metadata), else None."""
+    if not checkpoint:
+        return None
+    from mrsan.marl.checkpoint import resolve_checkpoint
+
+    try:
+        meta = json.loads(resolve_checkpoint(checkpoint).with_suffix(".json").read_text())
+    except (OSError, ValueError):
+        return None
+    start = meta.get("init_actor_from")
+    if not isinstance(start, dict):
+        return None
+    env = start.get("source_env") or {}
+    steps = start.get("source_env_steps")
+    fov = env.get('fov_deg')
+    team = f"{fov:g}° " if isinstance(fov, (int, float)) else ""
+    team += f"{env.get('num_humans', '?')}&{env.get('num_robots', '?')}"
+    return f"a {team} policy" + (f" of {steps:.3g} env steps" if isinstance(steps, (int, float)) else "")
+
+
 def budget_text(table: Table, method: str) -> str:
     """Training budget of a learned method's evaluated checkpoints (footnote text)."""
     found = []
@@ -217,6 +239,9 @@ def budget_text(table: Table, method: str) -> str:
         text = f"{b['env_steps']:.3g} env steps" if b else "unknown"
         if b and b.get("best_of_env_steps"):
             text += f" (best validation point of {b['best_of_env_steps']:.3g})"
+        start = _warm_start(e.run.get("checkpoint"))
+        if start:
+            text += f", after an actor start from {start}"
         found.append(f"{c}: {text}")
     return "; ".join(found) if found else "not trained yet"
 

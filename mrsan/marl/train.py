@@ -219,10 +219,12 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
     seeds = validation_seeds(exp.env, tc.eval_episodes)
     save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
+    started_from = info.get("init_actor_from")  # a warm-started actor: its source, in every policy's metadata
     policy_meta = lambda: dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],  # noqa: E731
                                seed=tc.seed, env_steps=state.env_steps,
                                agent_steps=state.env_steps * exp.env.num_robots,
-                               wall_s=round(state.wall_s, 1), git=provenance()["git"])
+                               wall_s=round(state.wall_s, 1), git=provenance()["git"],
+                               **({"init_actor_from": started_from} if started_from else {}))
     keeper = None
     if tc.keep_best:
         export_best = lambda row: export_policy(  # noqa: E731
