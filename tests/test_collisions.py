@@ -39,3 +39,15 @@ def test_diagnose_command_writes_json(tmp_path):
     assert done.returncode == 0, done.stderr
     data = json.loads(out.read_text())
     assert data["summary"]["episodes"] == 3 and data["records"] and data["config"] == "fov90_h10_r3"
+
+
+def test_robot_contacts_are_counted_once_per_pair_and_moment():
+    from mrsan.eval.collisions import summarize_collisions
+
+    def rec(seed, t, robot, other):
+        return {"seed": seed, "time_s": t, "robot": robot, "other": other, "kind": "robot", "other_parked": False}
+
+    # one contact between robots 0 and 4 seen from both sides, one 1-2 contact, and 0-4 again later
+    records = [rec(1, 5.0, 0, 4), rec(1, 5.0, 4, 0), rec(2, 3.0, 2, 1), rec(3, 9.5, 4, 0)]
+    robot = summarize_collisions(records, episodes=3, fov_deg=90.0)["robot"]
+    assert robot["contacts"] == 3 and robot["contacts_per_pair"] == {"0-4": 2, "1-2": 1}

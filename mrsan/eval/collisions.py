@@ -116,6 +116,12 @@ def summarize_collisions(records: list[dict], episodes: int, fov_deg: float) -> 
             "median_goal_distance": float(np.median([r["goal_distance"] for r in humans])),
         }
     if robots:
+        contacts = {(r["seed"], r["time_s"], *sorted((r["robot"], r["other"]))) for r in robots}  # one per contact
+        per_pair = {}
+        for _seed, _t, a, b in sorted(contacts):
+            per_pair[f"{a}-{b}"] = per_pair.get(f"{a}-{b}", 0) + 1
         out["robot"] = {"with_a_parked_robot": frac(robots, lambda r: r["other_parked"]),
-                        "pairs": sorted({tuple(sorted((r["robot"], r["other"]))) for r in robots})}
+                        "pairs": sorted({tuple(sorted((r["robot"], r["other"]))) for r in robots}),
+                        "contacts": len(contacts),
+                        "contacts_per_pair": dict(sorted(per_pair.items()))}
     return out
