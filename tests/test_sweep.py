@@ -150,9 +150,10 @@ def test_a_cell_whose_process_dies_is_retried_and_finishes(tmp_path):
     assert log.count("$ ") == 2  # two attempts, the second one finished
 
 
-@pytest.mark.parametrize("policy", ["best", "final"])
-def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path, policy):
-    from mrsan.sweep.cell import CellFailed, cell_args, run_cell
+def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path):
+    from mrsan.sweep.cell import CellFailed, _checkpoint, cell_args, run_cell
+
+    policy = "best"
 
     grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0], policy=policy,
                      set={"train.env_steps": 400})
@@ -166,12 +167,15 @@ def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path, 
     evaluated = json.loads((folder / "eval" / "run.json").read_text())  # the evaluation read that policy
     assert evaluated["checkpoint"] == str(chosen) and evaluated["training_seed"] == 0
     assert evaluated["training_budget"]["env_steps"] == done["policy_env_steps"]
-    if policy == "best":  # a run without best/ (keep_best off) is refused with what to do
-        grid = tiny_grid(tmp_path / "off", methods=["samarl"], seeds=[0],
-                         set={"train.env_steps": 200, "train.keep_best": False})
-        cell = expand(load_grid(grid), grid)[0]
-        with pytest.raises(CellFailed, match="no best/policy.zip"):
-            run_cell(cell_args(cell), str(tmp_path / "off" / "s" / cell.name))
+    assert _checkpoint(folder / "train", "samarl", "final") == folder / "train" / "final"  # `policy: final`
+    # a run without best/ (keep_best off) is refused with what to do
+    grid = tiny_grid(tmp_path / "off", methods=["samarl"], seeds=[0],
+                     set={"train.env_steps": 200, "train.keep_best": False})
+    cell = expand(load_grid(grid), grid)[0]
+    with pytest.raises(CellFailed, match="no best/policy.zip"):
+        run_cell(cell_args(cell), str(tmp_path / "off" / "s" / cell.name))
+    trained = tmp_path / "off" / "s" / cell.name / "train"
+    assert (trained / "final" / "policy.zip").exists() and not (trained / "best").exists()
 
 
 def test_a_curriculum_cell_waits_for_its_source_and_starts_from_its_evaluated_policy(tmp_path):

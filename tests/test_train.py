@@ -253,11 +253,6 @@ def test_best_policy_is_the_best_validation_point_and_replays_its_numbers(tmp_pa
     assert np.isfinite(stats["mean_return"])
 
 
-def test_keep_best_can_be_switched_off(tmp_path):
-    out = train(load_experiment(write_config(tmp_path, train={"keep_best": False})), tmp_path / "run")
-    assert (out / "final" / "policy.zip").exists() and not (out / "best").exists()
-
-
 def test_best_keeper_saves_the_checkpoint_before_the_export_and_reconciles():
     from mrsan.marl.callbacks import BestPolicyKeeper, TrainingState
 
