@@ -213,3 +213,17 @@ def test_a_curriculum_naming_an_unknown_or_chained_source_is_refused(tmp_path):
     grid.write_text(yaml.safe_dump(raw))
     with pytest.raises(ConfigError, match="chains are not supported"):
         load_grid(grid)
+
+
+def test_pop_ready_holds_a_curriculum_cell_only_while_its_source_may_still_finish(tmp_path):
+    from dataclasses import replace
+
+    from mrsan.sweep.cell import pop_ready
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0])
+    base = expand(load_grid(grid), grid)[0]
+    source, target = replace(base, name="src"), replace(base, name="dst", init_from="src")
+    pending = [target, source]
+    assert pop_ready(pending, tmp_path, running=set()) is source  # the source goes first
+    assert pop_ready(pending, tmp_path, running={"src"}) is None  # held while the source runs
+    assert pop_ready(pending, tmp_path, running=set()) is target  # source gone (failed): it runs and says so
