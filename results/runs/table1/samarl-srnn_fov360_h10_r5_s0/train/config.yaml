@@ -61,6 +61,7 @@ ppo:
   gae_lambda: 0.95
   normalize_advantage: true
   semi_mdp_discount: true
+  critic_warmup_env_steps: 0
 train:
   env_steps: 500000
   num_copies: 16
@@ -73,3 +74,6 @@ train:
   checkpoint_minutes: 5.0
   normalize_reward: true
   progress_bar: true
+  compile: false
+  init_actor_from: null
+  keep_best: true
