@@ -39,6 +39,8 @@ diagnose: install
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3.json
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3_s1.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_s1.json
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r5.zip \
+	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5.json
 
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
