@@ -11,21 +11,9 @@ import torch
 
 from mrsan.models import MLPExtractor, SRNN, STTransformer, get_extractor_class
 from mrsan.models.mlp import GlobalMLPExtractor
-from mrsan.models.obs_layout import (
-    ENTITY_FEAT_DIM,
-    GLOBAL_KEY,
-    LOCAL_KEYS,
-    SELF_FEAT_DIM,
-    ego_features,
-    global_dim,
-    local_obs,
-    local_space,
-    make_observation_space,
-    num_other_slots,
-    obs_dims,
-    sample_observation,
-    split_global,
-)
+from mrsan.env.observations import GLOBAL_KEY, LOCAL_KEYS, global_dim, observation_space, robot_slots
+from mrsan.models.ego_features import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features
+from mrsan.models.obs_layout import local_obs, local_space, obs_dims, sample_observation, split_global
 
 torch.set_num_threads(1)
 
@@ -38,7 +26,7 @@ EXTRACTORS = [
 
 
 def _space(n=3, m=4, hist=4):
-    return make_observation_space(n, m, hist)
+    return observation_space(n, m, hist, with_global=True)
 
 
 def _batch(space, b=6, seed=0, **kw):
@@ -55,21 +43,21 @@ def _make(cls, kwargs, space, seed=0):
 
 
 def test_space_layout():
-    sp = make_observation_space(3, 10, 5)
+    sp = observation_space(3, 10, 5, with_global=True)
     assert sp["self"].shape == (5, 9) and sp["self_mask"].shape == (5,)
     assert sp["humans"].shape == (5, 10, 5) and sp["humans_mask"].shape == (5, 10)
     assert sp["robots"].shape == (5, 2, 5) and sp["robots_mask"].shape == (5, 2)
     assert sp["global"].shape == (3 * 10 + 10 * 5 + 3,) == (global_dim(3, 10),)
     assert all(s.dtype == np.float32 for s in sp.spaces.values())
     assert set(local_space(sp).spaces) == set(sp.spaces) - {GLOBAL_KEY} == set(LOCAL_KEYS)
-    assert GLOBAL_KEY not in make_observation_space(3, 10, 5, include_global=False).spaces
-    assert num_other_slots(1) == 1 and num_other_slots(5) == 4
+    assert GLOBAL_KEY not in observation_space(3, 10, 5).spaces
+    assert robot_slots(1) == 1 and robot_slots(5) == 4
     d = obs_dims(sp)
     assert (d.history, d.num_humans, d.num_other, d.num_robots) == (5, 10, 2, 3)
-    assert obs_dims(make_observation_space(5, 0, 2)).num_robots == 5
+    assert obs_dims(observation_space(5, 0, 2, with_global=True)).num_robots == 5
     assert obs_dims(local_space(sp)).num_robots is None
     with pytest.raises(ValueError):
-        make_observation_space(0, 3)
+        observation_space(0, 3, 5)
 
 
 def test_split_global_numpy_and_torch():
@@ -156,7 +144,7 @@ def test_get_extractor_class():
 
 @pytest.mark.parametrize("cls,kwargs", EXTRACTORS)
 def test_output_shape_dtype(cls, kwargs):
-    sp = make_observation_space(3, 10, 5)
+    sp = observation_space(3, 10, 5, with_global=True)
     ex = _make(cls, kwargs, sp)
     out = ex(_batch(sp, b=7))
     assert out.shape == (7, ex.features_dim) and out.dtype == torch.float32
@@ -166,7 +154,7 @@ def test_output_shape_dtype(cls, kwargs):
 @pytest.mark.parametrize("cls,kwargs", EXTRACTORS)
 @pytest.mark.parametrize("n,m", [(1, 3), (5, 0), (2, 1)])
 def test_other_team_and_crowd_sizes(cls, kwargs, n, m):
-    sp = make_observation_space(n, m, 3)
+    sp = observation_space(n, m, 3, with_global=True)
     out = _make(cls, kwargs, sp)(_batch(sp, b=4))
     assert out.shape == (4, _make(cls, kwargs, sp).features_dim) and torch.isfinite(out).all()
 

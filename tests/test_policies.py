@@ -13,7 +13,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from mrsan.marl.policies import ACTION_NET_GAIN, ActorModule, MAPPOPolicy
 from mrsan.models import MLPExtractor, SRNN, STTransformer
 from mrsan.models.mlp import GlobalMLPExtractor
-from mrsan.models.obs_layout import GLOBAL_KEY, LOCAL_KEYS, make_observation_space, sample_observation
+from mrsan.env.observations import GLOBAL_KEY, LOCAL_KEYS, observation_space
+from mrsan.models.obs_layout import sample_observation
 
 torch.set_num_threads(1)
 
@@ -30,7 +31,7 @@ class DummyRobotEnv(gym.Env):
     """One robot's view with the project's Dict layout; random observations and rewards."""
 
     def __init__(self, seed: int = 0, episode_len: int = 16):
-        self.observation_space = make_observation_space(N_ROBOTS, N_HUMANS, HISTORY)
+        self.observation_space = observation_space(N_ROBOTS, N_HUMANS, HISTORY, with_global=True)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._rng = np.random.default_rng(seed)
         self._len, self._t = episode_len, 0
@@ -68,7 +69,7 @@ def _model(actor_cls, centralized=True, n_steps=64, **ppo_kwargs):
 
 
 def _obs_batch(b=8, seed=1):
-    sp = make_observation_space(N_ROBOTS, N_HUMANS, HISTORY)
+    sp = observation_space(N_ROBOTS, N_HUMANS, HISTORY, with_global=True)
     return {k: torch.as_tensor(v) for k, v in sample_observation(sp, np.random.default_rng(seed), (b,)).items()}
 
 

@@ -10,6 +10,9 @@ observation. The joint state (PettingZoo's ``env.state()``) [N·10 + M·5] is ev
 ``global`` = joint state + this robot's one-hot id [N], which only the training adapter adds
 to an agent's observation. The buffers (``global`` included, per robot) are updated in
 place by ``write_frame`` (one env, one decision).
+
+This module owns the layout: key names, row widths, column indices and the spaces. Every
+other module (the extractors, the critic, the training adapter) imports them from here.
 """
 
 from __future__ import annotations
@@ -22,10 +25,27 @@ from numba import njit
 
 from mrsan.sim.dynamics import wrap_angle
 
+#: Observation keys.
+SELF_KEY = "self"
+SELF_MASK_KEY = "self_mask"
+HUMANS_KEY = "humans"
+HUMANS_MASK_KEY = "humans_mask"
+ROBOTS_KEY = "robots"
+ROBOTS_MASK_KEY = "robots_mask"
+GLOBAL_KEY = "global"
+#: The env's per-agent observation (what an actor reads); ``global`` is the critic's.
+LOCAL_KEYS = (SELF_KEY, SELF_MASK_KEY, HUMANS_KEY, HUMANS_MASK_KEY, ROBOTS_KEY, ROBOTS_MASK_KEY)
+
+#: Column indices inside a ``self`` row (world frame, absolute); also the first columns of
+#: a robot's row in the joint state, which adds its at-goal flag.
+S_PX, S_PY, S_VX, S_VY, S_RADIUS, S_GX, S_GY, S_VPREF, S_THETA = range(9)
 SELF_DIM = 9
-ENTITY_DIM = 5
+S_AT_GOAL = SELF_DIM
 ROBOT_GLOBAL_DIM = SELF_DIM + 1
-LOCAL_KEYS = ("self", "self_mask", "humans", "humans_mask", "robots", "robots_mask")
+#: Column indices inside an entity row: a ``humans`` / ``robots`` slot (position relative
+#: to the observing robot) or a human's row in the joint state (absolute position).
+E_PX, E_PY, E_VX, E_VY, E_RADIUS = range(5)
+ENTITY_DIM = 5
 
 
 def robot_slots(num_robots: int) -> int:
@@ -50,13 +70,13 @@ def state_space(num_robots: int, num_humans: int) -> spaces.Box:
 def observation_shapes(num_robots: int, num_humans: int, history: int) -> dict[str, tuple[int, ...]]:
     k = robot_slots(num_robots)
     return {
-        "self": (history, SELF_DIM),
-        "self_mask": (history,),
-        "humans": (history, num_humans, ENTITY_DIM),
-        "humans_mask": (history, num_humans),
-        "robots": (history, k, ENTITY_DIM),
-        "robots_mask": (history, k),
-        "global": (global_dim(num_robots, num_humans),),
+        SELF_KEY: (history, SELF_DIM),
+        SELF_MASK_KEY: (history,),
+        HUMANS_KEY: (history, num_humans, ENTITY_DIM),
+        HUMANS_MASK_KEY: (history, num_humans),
+        ROBOTS_KEY: (history, k, ENTITY_DIM),
+        ROBOTS_MASK_KEY: (history, k),
+        GLOBAL_KEY: (global_dim(num_robots, num_humans),),
     }
 
 
@@ -66,19 +86,22 @@ def observation_space(num_robots: int, num_humans: int, history: int, *, with_gl
     The env's own space has the six local keys; ``with_global=True`` adds the critic's
     ``global`` (what the training adapter gives each agent).
     """
+    if num_robots < 1 or num_humans < 0 or history < 1:
+        raise ValueError(f"need num_robots >= 1, num_humans >= 0, history >= 1; got {num_robots}, {num_humans}, {history}")
+
     def box(key: str, shape: tuple[int, ...]) -> spaces.Box:
         lo, hi = (0.0, 1.0) if key.endswith("_mask") else (-np.inf, np.inf)
         return spaces.Box(lo, hi, shape, dtype=np.float32)
 
     shapes = observation_shapes(num_robots, num_humans, history)
-    return spaces.Dict({k: box(k, s) for k, s in shapes.items() if with_global or k != "global"})
+    return spaces.Dict({k: box(k, s) for k, s in shapes.items() if with_global or k != GLOBAL_KEY})
 
 
 def allocate_buffers(num_envs: int, num_robots: int, num_humans: int, history: int) -> dict[str, np.ndarray]:
     """Zeroed float32 buffers [E, N, ...] per key, with the one-hot ids already in ``global``."""
     bufs = {key: np.zeros((num_envs, num_robots) + shape, dtype=np.float32)
             for key, shape in observation_shapes(num_robots, num_humans, history).items()}
-    g = bufs["global"]
+    g = bufs[GLOBAL_KEY]
     base = global_dim(num_robots, num_humans) - num_robots
     for i in range(num_robots):
         g[:, i, base + i] = 1.0
@@ -102,12 +125,26 @@ def in_view(dx, dy, theta, fov_half, sensor_range, full_view):
 
 @njit(cache=True)
 def _put(row, dx, dy, vx, vy, radius):
-    """One entity slot: relative position, world-frame velocity, radius."""
-    row[0] = dx
-    row[1] = dy
-    row[2] = vx
-    row[3] = vy
-    row[4] = radius
+    """One entity row: position, world-frame velocity, radius."""
+    row[E_PX] = dx
+    row[E_PY] = dy
+    row[E_VX] = vx
+    row[E_VY] = vy
+    row[E_RADIUS] = radius
+
+
+@njit(cache=True)
+def _put_self(row, rpos, rvel, rtheta, rgoal, rrad, rvpref, e, i):
+    """Robot i's own row: position, velocity, radius, goal, v_pref, heading (world frame)."""
+    row[S_PX] = rpos[e, i, 0]
+    row[S_PY] = rpos[e, i, 1]
+    row[S_VX] = rvel[e, i, 0]
+    row[S_VY] = rvel[e, i, 1]
+    row[S_RADIUS] = rrad[e, i]
+    row[S_GX] = rgoal[e, i, 0]
+    row[S_GY] = rgoal[e, i, 1]
+    row[S_VPREF] = rvpref[e, i]
+    row[S_THETA] = rtheta[e, i]
 
 
 @njit(cache=True)
@@ -136,16 +173,7 @@ def write_frame(e, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, hpos, hvel,
         px = rpos[e, i, 0]
         py = rpos[e, i, 1]
         th = rtheta[e, i]
-        s = self_h[e, i, cur]
-        s[0] = px
-        s[1] = py
-        s[2] = rvel[e, i, 0]
-        s[3] = rvel[e, i, 1]
-        s[4] = rrad[e, i]
-        s[5] = rgoal[e, i, 0]
-        s[6] = rgoal[e, i, 1]
-        s[7] = rvpref[e, i]
-        s[8] = th
+        _put_self(self_h[e, i, cur], rpos, rvel, rtheta, rgoal, rrad, rvpref, e, i)
         self_m[e, i, cur] = 1.0
         for j in range(M):
             dx = hpos[e, j, 0] - px
@@ -172,22 +200,10 @@ def write_frame(e, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, hpos, hvel,
     for i in range(N):
         g = glob[e, i]
         for j in range(N):
-            o = j * 10
-            g[o + 0] = rpos[e, j, 0]
-            g[o + 1] = rpos[e, j, 1]
-            g[o + 2] = rvel[e, j, 0]
-            g[o + 3] = rvel[e, j, 1]
-            g[o + 4] = rrad[e, j]
-            g[o + 5] = rgoal[e, j, 0]
-            g[o + 6] = rgoal[e, j, 1]
-            g[o + 7] = rvpref[e, j]
-            g[o + 8] = rtheta[e, j]
-            g[o + 9] = 1.0 if reached[e, j] else 0.0
-        base = N * 10
+            row = g[j * ROBOT_GLOBAL_DIM:(j + 1) * ROBOT_GLOBAL_DIM]
+            _put_self(row, rpos, rvel, rtheta, rgoal, rrad, rvpref, e, j)
+            row[S_AT_GOAL] = 1.0 if reached[e, j] else 0.0
+        base = N * ROBOT_GLOBAL_DIM
         for j in range(M):
-            o = base + j * 5
-            g[o + 0] = hpos[e, j, 0]
-            g[o + 1] = hpos[e, j, 1]
-            g[o + 2] = hvel[e, j, 0]
-            g[o + 3] = hvel[e, j, 1]
-            g[o + 4] = hrad[e, j]
+            o = base + j * ENTITY_DIM
+            _put(g[o:o + ENTITY_DIM], hpos[e, j, 0], hpos[e, j, 1], hvel[e, j, 0], hvel[e, j, 1], hrad[e, j])

@@ -31,7 +31,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.utils import explained_variance
 from torch.nn import functional as F
 
-from mrsan.models.obs_layout import GLOBAL_KEY, split_global
+from mrsan.env.observations import GLOBAL_KEY
+from mrsan.models.obs_layout import split_global
 
 
 def active_mask(global_obs: th.Tensor, num_robots: int, num_humans: int) -> th.Tensor:

@@ -43,7 +43,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from mrsan.models.mlp import GlobalMLPExtractor
-from mrsan.models.obs_layout import LOCAL_KEYS
+from mrsan.env.observations import LOCAL_KEYS
 from mrsan.models.st_transformer import STTransformer
 
 #: Output-layer gain of the action head (paper §V-A; SB3's default with ortho_init).

@@ -1,13 +1,15 @@
 """SB3 features extractors, one per file.
 
-* :mod:`mrsan.models.obs_layout` — the observation layout (numpy/gymnasium only);
+* :mod:`mrsan.models.obs_layout` — helpers that read the observation layout (numpy/gymnasium
+  only; the layout is :mod:`mrsan.env.observations`'s);
+* :mod:`mrsan.models.ego_features` — the egocentric torch features every actor extractor shares;
 * :class:`~mrsan.models.st_transformer.STTransformer` — SAMARL's hybrid spatial-temporal transformer;
 * :class:`~mrsan.models.srnn.SRNN` — DS-RNN's structural RNN;
 * :class:`~mrsan.models.mlp.MLPExtractor` — flat baseline;
   :class:`~mrsan.models.mlp.GlobalMLPExtractor` — the centralized critic's MLP on ``global``.
 
-The extractor classes are imported lazily, so ``import mrsan.models.obs_layout`` (the
-env does) does not pull in torch.
+The extractor classes are imported lazily, so ``import mrsan.models.obs_layout`` does
+not pull in torch.
 """
 
 from __future__ import annotations

@@ -14,17 +14,13 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from mrsan.models.obs_layout import (
-    ENTITY_FEAT_DIM,
-    GLOBAL_HUMAN_DIM,
-    GLOBAL_KEY,
-    GLOBAL_ROBOT_DIM,
-    HUMANS_KEY,
-    SELF_FEAT_DIM,
-    ego_features,
-    obs_dims,
-    split_global,
-)
+from mrsan.env.observations import (E_PX, E_PY, ENTITY_DIM, GLOBAL_KEY, HUMANS_KEY, ROBOT_GLOBAL_DIM, S_GX, S_GY,
+                                    S_PX, S_PY, S_THETA)
+from mrsan.models.ego_features import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features
+from mrsan.models.obs_layout import obs_dims, split_global
+
+#: Columns the critic derives per robot row: goal offset g - p (2), its length, cos/sin(θ).
+DERIVED_ROBOT_DIM = 5
 
 
 def _mlp(in_dim: int, net_arch: Sequence[int], activation_fn: type[nn.Module]) -> nn.Sequential:
@@ -111,26 +107,26 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
                 raise ValueError("pass num_humans (the space has no 'humans' key to read it from)")
             num_robots = obs_dims(observation_space).num_robots
         self.num_robots, self.num_humans = int(num_robots), int(num_humans)
-        self.robot_row = GLOBAL_ROBOT_DIM + 5
+        self.robot_row = ROBOT_GLOBAL_DIM + DERIVED_ROBOT_DIM
         self.input_dim = g + (self.num_robots + 1) * self.robot_row
         self.net = _mlp(self.input_dim, net_arch, activation_fn)
         scale = torch.ones(g)
         if position_scale != 1.0:
             n, m = self.num_robots, self.num_humans
             for i in range(n):
-                for col in (0, 1, 5, 6):  # px, py, gx, gy of robot i
-                    scale[i * GLOBAL_ROBOT_DIM + col] = position_scale
+                for col in (S_PX, S_PY, S_GX, S_GY):
+                    scale[i * ROBOT_GLOBAL_DIM + col] = position_scale
             for j in range(m):
-                for col in (0, 1):  # px, py of human j
-                    scale[n * GLOBAL_ROBOT_DIM + j * GLOBAL_HUMAN_DIM + col] = position_scale
+                for col in (E_PX, E_PY):
+                    scale[n * ROBOT_GLOBAL_DIM + j * ENTITY_DIM + col] = position_scale
         self.register_buffer("input_scale", scale, persistent=False)
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         gv = observations[GLOBAL_KEY].float() * self.input_scale
         robots, _humans, rid = split_global(gv, self.num_robots, self.num_humans)
-        dg = robots[..., 5:7] - robots[..., 0:2]
+        dg = robots[..., S_GX:S_GY + 1] - robots[..., S_PX:S_PY + 1]
         dist = torch.sqrt((dg * dg).sum(-1, keepdim=True) + 1e-8)
-        th = robots[..., 8:9]
+        th = robots[..., S_THETA:S_THETA + 1]
         rows = torch.cat([robots, dg, dist, torch.cos(th), torch.sin(th)], dim=-1)  # [B, N, 15]
         own = (rid.unsqueeze(-1) * rows).sum(1)  # [B, 15]
         b = gv.shape[0]

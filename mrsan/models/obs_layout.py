@@ -1,31 +1,12 @@
-"""The per-robot observation layout shared by the env and every learned extractor (SPEC §4).
+"""Helpers that read the observation layout on the model side (numpy/gymnasium only).
 
-One robot's observation is a ``gymnasium.spaces.Dict`` of float32 Boxes, with
-``L`` = history frames (oldest first, frame ``L-1`` is the current one),
-``M`` = humans, ``N`` = robots and ``K = max(N-1, 1)`` other-robot slots:
-
-========================  ==================  ==============================================
-key                       shape               content
-========================  ==================  ==============================================
-``self``                  ``[L, 9]``          px, py, vx, vy, radius, gx, gy, v_pref, theta
-                                              (world frame, absolute)
-``self_mask``             ``[L]``             1 where the frame exists (0 = zero-padded frame
-                                              from before the episode began)
-``humans``                ``[L, M, 5]``       px-px_self, py-py_self (world axes), vx, vy
-                                              (world), radius; zero where invisible
-``humans_mask``           ``[L, M]``          1 visible (FOV and range), else 0; slot j is
-                                              always human j
-``robots``                ``[L, K, 5]``       other robots, same layout
-``robots_mask``           ``[L, K]``          same meaning
-``global``                ``[N*10+M*5+N]``    critic only: per robot px,py,vx,vy,radius,gx,gy,
-                                              v_pref,theta,at_goal; per human px,py,vx,vy,
-                                              radius; one-hot id of this robot
-========================  ==================  ==============================================
-
-The actor-side extractors read only :data:`LOCAL_KEYS`; ``global`` is for the
-centralized critic (CTDE). The layout itself (key names, widths, the space) is defined
-once, in ``mrsan.env.observations``, and imported here; this module adds the extractor-side
-helpers and does not import torch at import time (:func:`ego_features` imports it lazily).
+The layout itself (key names, row widths, column indices, the spaces) is owned by
+:mod:`mrsan.env.observations` and imported from there; the torch features the extractors
+share are in :mod:`mrsan.models.ego_features`. This module reads a layout space's sizes
+(:func:`obs_dims`), splits the critic's ``global`` vector (:func:`split_global`), keeps
+only the local keys (:func:`local_space`, :func:`local_obs`) and samples valid random
+observations for tests and benchmarks (:func:`sample_observation`). It does not import
+torch.
 """
 
 from __future__ import annotations
@@ -36,48 +17,10 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 from gymnasium import spaces
 
-from mrsan.env.observations import (ENTITY_DIM, LOCAL_KEYS, ROBOT_GLOBAL_DIM, SELF_DIM,  # noqa: F401
-                                    global_dim, observation_space, robot_slots)
-
-SELF_KEY = "self"
-SELF_MASK_KEY = "self_mask"
-HUMANS_KEY = "humans"
-HUMANS_MASK_KEY = "humans_mask"
-ROBOTS_KEY = "robots"
-ROBOTS_MASK_KEY = "robots_mask"
-GLOBAL_KEY = "global"
-
-local_keys = LOCAL_KEYS  # the name used in the brief
-
-#: Widths of the raw rows.
-GLOBAL_ROBOT_DIM = ROBOT_GLOBAL_DIM  # px, py, vx, vy, radius, gx, gy, v_pref, theta, at_goal
-GLOBAL_HUMAN_DIM = ENTITY_DIM  # px, py, vx, vy, radius
-
-#: Column indices inside a ``self`` row.
-S_PX, S_PY, S_VX, S_VY, S_RADIUS, S_GX, S_GY, S_VPREF, S_THETA = range(SELF_DIM)
-#: Column indices inside a ``humans`` / ``robots`` row.
-E_RX, E_RY, E_VX, E_VY, E_RADIUS = range(ENTITY_DIM)
-
-#: Widths of the derived (egocentric) features made by :func:`ego_features`.
-SELF_FEAT_DIM = 14
-ENTITY_FEAT_DIM = 11
-
-
-def num_other_slots(num_robots: int) -> int:
-    """K: the number of other-robot slots (at least one, masked when N == 1)."""
-    return robot_slots(int(num_robots))
-
-
-def make_observation_space(num_robots: int, num_humans: int, history: int = 5, *, include_global: bool = True) -> spaces.Dict:
-    """The per-robot observation space (one robot's view), exactly as the env builds it.
-
-    Masks are Boxes in [0, 1]; states are unbounded float32 Boxes.
-    ``include_global=False`` gives the actor-only (local) space.
-    """
-    n, m, hist = int(num_robots), int(num_humans), int(history)
-    if n < 1 or m < 0 or hist < 1:
-        raise ValueError(f"need num_robots >= 1, num_humans >= 0, history >= 1; got {n}, {m}, {hist}")
-    return observation_space(n, m, hist, with_global=include_global)
+from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VX, E_VY, ENTITY_DIM, GLOBAL_KEY, HUMANS_KEY,
+                                    LOCAL_KEYS, ROBOT_GLOBAL_DIM, ROBOTS_KEY, S_GX, S_GY, S_PX, S_PY, S_RADIUS,
+                                    S_THETA, S_VPREF, S_VX, S_VY, SELF_DIM, SELF_KEY, SELF_MASK_KEY, HUMANS_MASK_KEY,
+                                    ROBOTS_MASK_KEY, global_dim)
 
 
 def local_space(space: spaces.Dict) -> spaces.Dict:
@@ -112,10 +55,10 @@ def obs_dims(space: spaces.Dict) -> ObsDims:
     n = None
     if GLOBAL_KEY in space.spaces:
         g = space[GLOBAL_KEY].shape[0]
-        rest = g - m * GLOBAL_HUMAN_DIM
-        if rest <= 0 or rest % (GLOBAL_ROBOT_DIM + 1):
+        rest = g - m * ENTITY_DIM
+        if rest <= 0 or rest % (ROBOT_GLOBAL_DIM + 1):
             raise ValueError(f"global width {g} does not fit N*10 + {m}*5 + N")
-        n = rest // (GLOBAL_ROBOT_DIM + 1)
+        n = rest // (ROBOT_GLOBAL_DIM + 1)
     return ObsDims(history=int(hist), num_humans=int(m), num_other=int(k), num_robots=None if n is None else int(n))
 
 
@@ -135,9 +78,9 @@ def split_global(global_vec: Any, num_robots: int, num_humans: int) -> GlobalPar
     if g != global_dim(n, m):
         raise ValueError(f"global width {g} != N*10 + M*5 + N = {global_dim(n, m)} for N={n}, M={m}")
     lead = tuple(global_vec.shape[:-1])
-    a, b = n * GLOBAL_ROBOT_DIM, n * GLOBAL_ROBOT_DIM + m * GLOBAL_HUMAN_DIM
-    robots = global_vec[..., :a].reshape(*lead, n, GLOBAL_ROBOT_DIM)
-    humans = global_vec[..., a:b].reshape(*lead, m, GLOBAL_HUMAN_DIM)
+    a, b = n * ROBOT_GLOBAL_DIM, n * ROBOT_GLOBAL_DIM + m * ENTITY_DIM
+    robots = global_vec[..., :a].reshape(*lead, n, ROBOT_GLOBAL_DIM)
+    humans = global_vec[..., a:b].reshape(*lead, m, ENTITY_DIM)
     return GlobalParts(robots, humans, global_vec[..., b:])
 
 
@@ -174,7 +117,7 @@ def sample_observation(
     def entities(count: int) -> tuple[np.ndarray, np.ndarray]:
         mask = (rng.random(bs + (hist, count)) < p_visible).astype(f32) * self_mask[..., None]
         e = np.empty(bs + (hist, count, ENTITY_DIM), f32)
-        e[..., [E_RX, E_RY]] = rng.uniform(-arena, arena, bs + (hist, count, 2))
+        e[..., [E_PX, E_PY]] = rng.uniform(-arena, arena, bs + (hist, count, 2))
         e[..., [E_VX, E_VY]] = rng.uniform(-1, 1, bs + (hist, count, 2))
         e[..., E_RADIUS] = 0.3
         return e * mask[..., None], mask
@@ -199,63 +142,3 @@ def sample_observation(
         g[..., -n:] = np.eye(n, dtype=f32)[ids]
         out[GLOBAL_KEY] = g
     return out
-
-
-def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
-    """Derived, egocentric features for the extractors (torch tensors, batch first).
-
-    Masked content is zeroed first, so whatever a masked slot holds never reaches a
-    network. Every vector is rotated into the robot's *current* heading frame
-    (theta at frame L-1), the frame its macro-action waypoints live in.
-
-    Returns ``(self_feat [B, L, 14], self_mask [B, L], human_feat [B, L, M, 11],
-    human_mask [B, L, M], robot_feat [B, L, K, 11], robot_mask [B, L, K])``, masks as
-    float {0, 1}; entity masks are ANDed with ``self_mask``.
-
-    Self features per frame (columns): x then y components of (goal g-p_t, velocity,
-    displacement p_t-p_now) (6), |g-p_t|, speed (2), unit goal direction (2),
-    cos/sin(theta_t - theta_now) (2), radius, v_pref (2).
-    Entity features per frame: x then y components of (relative position, velocity,
-    position relative to the robot's *current* position, velocity relative to the
-    robot) (8), centre distance, surface distance, radius (3).
-    """
-    import torch
-
-    sm = obs[SELF_MASK_KEY].float()
-    smu = sm.unsqueeze(-1)
-    s = obs[SELF_KEY].float() * smu  # [B, L, 9]
-    cur = s[:, -1:]  # [B, 1, 9] current frame (zeros if it is masked)
-    th = cur[..., S_THETA : S_THETA + 1]  # [B, 1, 1]
-    c, sn = torch.cos(th), torch.sin(th)
-    # x and y components of (goal - p, v, p - p_now), then one rotation for all three
-    sx = s[..., [S_GX, S_VX, S_PX]] - torch.cat([s[..., S_PX : S_PX + 1], torch.zeros_like(smu), cur[..., S_PX : S_PX + 1].expand_as(smu)], -1)
-    sy = s[..., [S_GY, S_VY, S_PY]] - torch.cat([s[..., S_PY : S_PY + 1], torch.zeros_like(smu), cur[..., S_PY : S_PY + 1].expand_as(smu)], -1)
-    rx, ry = c * sx + sn * sy, c * sy - sn * sx  # [B, L, 3]
-    norms = torch.sqrt(sx[..., :2] * sx[..., :2] + sy[..., :2] * sy[..., :2] + eps)  # |g - p|, speed
-    dth = s[..., S_THETA : S_THETA + 1] - th
-    self_feat = torch.cat(
-        [rx, ry, norms, rx[..., :1] / norms[..., :1], ry[..., :1] / norms[..., :1], torch.cos(dth), torch.sin(dth),
-         s[..., S_RADIUS : S_RADIUS + 1], s[..., S_VPREF : S_VPREF + 1]],
-        dim=-1,
-    ) * smu
-
-    c4, s4 = c.unsqueeze(-1), sn.unsqueeze(-1)  # [B, 1, 1, 1]
-    # rotated offsets taking (rel, v) to (rel + p_t - p_now, v - v_self): [B, L, 1, 2]
-    off_x = torch.stack([rx[..., 2], -rx[..., 1]], dim=-1).unsqueeze(-2)
-    off_y = torch.stack([ry[..., 2], -ry[..., 1]], dim=-1).unsqueeze(-2)
-    self_r = s[..., S_RADIUS : S_RADIUS + 1].unsqueeze(-1)  # [B, L, 1, 1]
-
-    def entity(key: str, mkey: str):
-        m = obs[mkey].float() * smu  # [B, L, E]
-        mu = m.unsqueeze(-1)
-        e = obs[key].float() * mu
-        ex, ey = e[..., E_RX : E_VX + 1 : 2], e[..., E_RY : E_VY + 1 : 2]  # (rel, v) x and y components
-        qx, qy = c4 * ex + s4 * ey, c4 * ey - s4 * ex  # rotated rel, v
-        d = torch.sqrt((e[..., E_RX : E_RY + 1] ** 2).sum(-1, keepdim=True) + eps)
-        rad = e[..., E_RADIUS : E_RADIUS + 1]
-        f = torch.cat([qx, qx + off_x, qy, qy + off_y, d, d - rad - self_r, rad], dim=-1) * mu
-        return f, m
-
-    hf, hm = entity(HUMANS_KEY, HUMANS_MASK_KEY)
-    rf, rm = entity(ROBOTS_KEY, ROBOTS_MASK_KEY)
-    return self_feat, sm, hf, hm, rf, rm

@@ -2,7 +2,7 @@
 
 Pipeline for one robot's local observation (``global`` is never read)::
 
-    ego features (obs_layout.ego_features), masked content zeroed
+    ego features (ego_features.ego_features), masked content zeroed
     self token  e    = temporal block: the robot's current state queries its own history
     humans  Y_HS     = spatial block on the current frame over [e, h_1..h_M]
                        (entity-type embedding, masked multi-head attention, GCN over the
@@ -40,10 +40,8 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from mrsan.models.obs_layout import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features, obs_dims
-
-# columns of the rotated relative position inside an entity feature row (ego_features)
-_REL_X, _REL_Y = 0, 4
+from mrsan.models.ego_features import ENTITY_FEAT_DIM, F_REL_X, F_REL_Y, SELF_FEAT_DIM, ego_features
+from mrsan.models.obs_layout import obs_dims
 
 
 def softmax_lastdim(x: torch.Tensor) -> torch.Tensor:
@@ -264,7 +262,7 @@ class _EntityBranch(nn.Module):
         m_now = mask[:, -1]
         emb = self.embed(now)  # current-frame tokens [B, E, d] (masked ones are a constant)
         d = emb.shape[-1]
-        pos = torch.cat([feat.new_zeros(b, 1, 2), torch.stack([now[..., _REL_X], now[..., _REL_Y]], dim=-1)], dim=1)
+        pos = torch.cat([feat.new_zeros(b, 1, 2), torch.stack([now[..., F_REL_X], now[..., F_REL_Y]], dim=-1)], dim=1)
         smask = torch.cat([torch.ones(b, 1, dtype=torch.bool, device=feat.device), m_now > 0], dim=1)
         sp = self.spatial(self_tok, emb, pos, smask)
         m_ever = mask.amax(dim=1)  # [B, E]
@@ -277,7 +275,7 @@ class _EntityBranch(nn.Module):
 class STTransformer(BaseFeaturesExtractor):
     """SAMARL's hybrid spatial-temporal transformer as an SB3 features extractor.
 
-    Reads only the local keys (see :mod:`mrsan.models.obs_layout`); ignores ``global``.
+    Reads only the local keys (see :mod:`mrsan.env.observations`); ignores ``global``.
 
     :param observation_space: the per-robot Dict space (with or without ``global``)
     :param d_model: token width
