@@ -73,7 +73,7 @@ def test_joint_state_is_env_state_never_an_agents_observation():
 
 @pytest.mark.parametrize("backend", ["supersuit", "native"])
 def test_training_adapter_adds_global_as_state_plus_id(backend):
-    from mrsan.marl.vec import make_vec_env
+    from mrsan.marl.vec_factory import make_vec_env
 
     cfg = mrsan.make_env(num_robots=3, num_humans=4).cfg
     venv = make_vec_env(cfg, num_copies=2, backend=backend)

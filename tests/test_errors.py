@@ -56,5 +56,5 @@ def test_world_rejects_non_finite_batch():
     w.reset_env(1, 1)
     a = np.zeros((2, 3, 2))
     a[1, 2, 0] = np.nan
-    with pytest.raises(ValueError, match="robot 2 in env 1"):
+    with pytest.raises(ValueError, match="robot_2 in env copy 1"):
         w.step(a)

@@ -328,7 +328,7 @@ def test_policy_with_disc_mean_saves_loads_and_exports_the_bounded_mean(tmp_path
 
     from mrsan.env.config import make_env_config
     from mrsan.marl.policies import MAPPOPolicy
-    from mrsan.marl.vec import make_vec_env
+    from mrsan.marl.vec_factory import make_vec_env
     from mrsan.models.mlp import MLPExtractor
 
     venv = make_vec_env(make_env_config(num_robots=2, num_humans=2), num_copies=1, backend="native")

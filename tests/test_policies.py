@@ -138,29 +138,38 @@ def test_share_features_extractor_is_refused():
         MAPPOPolicy(env.observation_space, env.action_space, lambda _: 1e-3, share_features_extractor=True)
 
 
-def test_training_with_the_paper_preset_builds_the_papers_model(tmp_path):
-    """What ``mrsan train`` actually builds (read back from its checkpoint), not a dict beside it."""
+@pytest.mark.parametrize("preset", ["paper", "default"])
+def test_training_builds_the_model_its_preset_names(preset, tmp_path):
+    """What ``mrsan train`` actually builds (read back from its checkpoint), not a dict beside it:
+    the preset's numbers, which live only in ``mrsan.marl.train_config``."""
     import yaml
 
     from mrsan.experiment import load_experiment
     from mrsan.marl.mappo import MAPPO
     from mrsan.marl.train import train
+    from mrsan.marl.train_config import ppo_config
 
-    cfg = tmp_path / "paper.yaml"
+    cfg = tmp_path / f"{preset}.yaml"
     cfg.write_text(yaml.safe_dump({
-        "name": "paper", "method": "samarl", "env": {"num_robots": 2, "num_humans": 2},
-        "ppo": {"preset": "paper", "n_steps": 8},
+        "name": preset, "method": "samarl", "env": {"num_robots": 2, "num_humans": 2},
+        "ppo": {"preset": preset, "n_steps": 8},
         "train": {"env_steps": 100, "num_copies": 2, "eval_episodes": 0, "progress_bar": False}}))
     out = train(load_experiment(cfg), tmp_path / "run")
     model = MAPPO.load(out / "checkpoints" / "last.zip", device="cpu")
-    assert (model.learning_rate, model.n_epochs, model.ent_coef, model.gae_lambda) == (5e-4, 5, 0.01, 0.95)
-    assert model.clip_range(1.0) == 0.2 and model.batch_size == 8 * 2 * 2  # one full-batch mini-batch
+    pc = ppo_config({"preset": preset})
+    if preset == "paper":  # the paper's §V-A numbers, written out once more here on purpose
+        assert (pc.learning_rate, pc.n_epochs, pc.minibatches, pc.ent_coef, pc.gae_lambda) == (5e-4, 5, 1, 0.01, 0.95)
+        assert not pc.active_masks and pc.clip_range == 0.2
+    assert (model.learning_rate, model.n_epochs, model.ent_coef, model.gae_lambda) == (
+        pc.learning_rate, pc.n_epochs, pc.ent_coef, pc.gae_lambda)
+    assert (model.vf_coef, model.max_grad_norm) == (pc.vf_coef, pc.max_grad_norm)
+    assert model.clip_range(1.0) == pc.clip_range and model.batch_size == -(-8 * 2 * 2 // pc.minibatches)
     assert abs(model.gamma - 0.99 ** 2) < 1e-12  # per decision of T = 2 local steps (semi-MDP)
-    assert not model.active_masks and not model.separate_grad_clip
+    assert model.active_masks == pc.active_masks and model.separate_grad_clip == pc.separate_grad_clip
     policy = model.policy
     assert type(policy.pi_features_extractor) is STTransformer  # default actor: SAMARL
     assert isinstance(policy.vf_features_extractor, GlobalMLPExtractor)  # default critic: on global
-    assert policy.optimizer.param_groups[0]["lr"] == 5e-4
+    assert policy.optimizer.param_groups[0]["lr"] == pc.learning_rate
 
 
 def test_action_head_has_the_papers_output_gain():

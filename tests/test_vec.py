@@ -9,7 +9,8 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from mrsan.env.config import EnvConfig
 from mrsan.env.parallel_env import CircleCrossingEnv
-from mrsan.marl.vec import derive_seed, make_vec_env
+from mrsan.marl.vec import derive_seed
+from mrsan.marl.vec_factory import make_vec_env
 
 CFG = EnvConfig(num_robots=3, num_humans=4)
 BACKENDS = ["supersuit", "native"]
@@ -109,7 +110,7 @@ def test_non_finite_action_is_a_clear_error():
     venv.reset()
     a = np.zeros((venv.num_envs, 2), np.float32)
     a[4, 1] = np.nan
-    with pytest.raises(ValueError, match="copy 1, robot 1"):
+    with pytest.raises(ValueError, match="robot_1 in env copy 1"):
         venv.step(a)
 
 

@@ -49,8 +49,6 @@ class EvalSection:
             raise ConfigError(f"workers={self.workers} is not allowed; must be >= 1")
 
 
-# ------------------------------------------------------------------ shared helpers
-# ------------------------------------------------------------------ the command
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", help="registry name (orca, orca-full, cadrl, cadrl-full, samarl-ppo, "
                    "samarl-srnn, samarl, or a registered one); default: the config's method")

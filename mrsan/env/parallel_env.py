@@ -109,9 +109,6 @@ class CircleCrossingEnv(ParallelEnv):
             if a.shape != want:
                 raise ValueError(f"action for {agent} has shape {a.shape}; expected {want} "
                                  f"for action_mode={self.cfg.action_mode!r}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"action for {agent} is {a.tolist()!r}; actions must be finite "
-                                 "numbers (no NaN or inf)")
             batch[0, i] = a
         w = self.world
         w.step(batch)

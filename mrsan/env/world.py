@@ -15,6 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
+from mrsan.env.actions import check_finite_actions
 from mrsan.env.config import EnvConfig
 from mrsan.env.observations import allocate_buffers, write_frame
 from mrsan.env.reward import robot_reward
@@ -398,11 +399,7 @@ class BatchedWorld:
                              f"(envs, robots, {self.action_dim} for action_mode={self.cfg.action_mode!r})")
         if live is None:
             live = ~(self.terminated | self.truncated)
-        bad = ~np.isfinite(actions)
-        if bad.any():
-            e, i, _ = np.argwhere(bad)[0]
-            raise ValueError(f"action of robot {i} in env {e} is {actions[e, i].tolist()!r}; "
-                             "actions must be finite numbers (no NaN or inf)")
+        check_finite_actions(actions)
         o = self.obs
         _step_kernel(self.params, actions, live,
                      self.rpos, self.rvel, self.rtheta, self.rgoal, self.rrad, self.rvpref,

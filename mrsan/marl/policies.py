@@ -28,13 +28,7 @@ from typing import Any, Mapping
 import numpy as np
 import torch
 from gymnasium import spaces
-from stable_baselines3.common.distributions import (
-    BernoulliDistribution,
-    CategoricalDistribution,
-    DiagGaussianDistribution,
-    MultiCategoricalDistribution,
-    StateDependentNoiseDistribution,
-)
+from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
@@ -286,43 +280,28 @@ class MAPPOPolicy(ActorCriticPolicy):
 class ActorModule(nn.Module):
     """The deterministic actor alone: ``forward(local_obs_dict) -> action [B, act_dim]``.
 
-    Shares the policy's actor modules (no copy). With ``clip=True`` a Box action is
-    clipped to the space's bounds (what ``PPO.predict`` returns). Exportable with
+    Shares the policy's actor modules (no copy): the Gaussian's mean, clipped to the Box
+    action space's bounds with ``clip=True`` (what ``PPO.predict`` returns). Exportable with
     ``torch.export.export(module, (local_obs_dict,))``.
     """
 
     def __init__(self, policy: MAPPOPolicy, clip: bool = True):
         super().__init__()
-        dist = policy.action_dist
-        if not isinstance(dist, (DiagGaussianDistribution, StateDependentNoiseDistribution, CategoricalDistribution,
-                                 MultiCategoricalDistribution, BernoulliDistribution)):
-            raise NotImplementedError(f"unsupported distribution {dist}")
+        if not isinstance(policy.action_dist, DiagGaussianDistribution) or not isinstance(policy.action_space, spaces.Box):
+            raise ValueError(f"ActorModule takes a Box action space with a Gaussian policy (the env's); got "
+                             f"{type(policy.action_space).__name__} with {type(policy.action_dist).__name__}")
         self.features_extractor = policy.pi_features_extractor
         self.policy_net = policy.mlp_extractor.policy_net
         self.action_net = policy.action_net
-        self.squash = bool(policy.squash_output) and isinstance(dist, StateDependentNoiseDistribution)
-        self.kind = "box" if isinstance(dist, (DiagGaussianDistribution, StateDependentNoiseDistribution)) else type(dist).__name__
-        self.nvec = list(getattr(policy.action_space, "nvec", []))
+        self.clip = bool(clip)
         space = policy.action_space
-        self.clip = bool(clip) and isinstance(space, spaces.Box)
-        if isinstance(space, spaces.Box):
-            self.register_buffer("low", torch.as_tensor(space.low, dtype=torch.float32).reshape(-1), persistent=False)
-            self.register_buffer("high", torch.as_tensor(space.high, dtype=torch.float32).reshape(-1), persistent=False)
+        self.register_buffer("low", torch.as_tensor(space.low, dtype=torch.float32).reshape(-1), persistent=False)
+        self.register_buffer("high", torch.as_tensor(space.high, dtype=torch.float32).reshape(-1), persistent=False)
 
     def forward(self, local_obs: dict[str, torch.Tensor]) -> torch.Tensor:
         obs = {k: local_obs[k].float() for k in LOCAL_KEYS}
         out = self.action_net(self.policy_net(self.features_extractor(obs)))
-        if self.kind == "box":
-            if self.squash:  # gSDE with squash_output: tanh, then rescale to the bounds (PPO.predict)
-                out = self.low + 0.5 * (torch.tanh(out) + 1.0) * (self.high - self.low)
-            elif self.clip:
-                out = torch.maximum(torch.minimum(out, self.high), self.low)
-            return out
-        if self.kind == "CategoricalDistribution":
-            return out.argmax(dim=-1)
-        if self.kind == "MultiCategoricalDistribution":
-            return torch.stack([s.argmax(dim=-1) for s in torch.split(out, self.nvec, dim=-1)], dim=-1)
-        return (out > 0).to(out.dtype)  # Bernoulli: mode of sigmoid(logits)
+        return torch.maximum(torch.minimum(out, self.high), self.low) if self.clip else out
 
 
 __all__ = ["MAPPOPolicy", "ActorModule", "DiscMean", "ACTION_MEANS", "ACTION_NET_GAIN"]

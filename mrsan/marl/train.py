@@ -21,6 +21,7 @@ Layout of a run folder::
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import shutil
@@ -39,11 +40,14 @@ from mrsan.marl.callbacks import (BestPolicyKeeper, CheckpointCallback, CurveWri
 from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.compiled import compile_extractors
-from mrsan.marl.train_config import LearnedMethod, PPOConfig, learned_method, with_added_keys
+from mrsan.marl.policies import MAPPOPolicy
+from mrsan.marl.train_config import LearnedMethod, PPOConfig, TrainConfig, learned_method, with_added_keys
 from mrsan.marl.validation import validation_seeds
-from mrsan.marl.vec import make_vec_env
+from mrsan.marl.vec_factory import make_vec_env
+from mrsan.marl.warm_start import init_actor_from
+from mrsan.models import get_extractor_class
 from mrsan.run_info import provenance, write_atomic, write_json
-from mrsan.typed_config import ConfigError, to_dict
+from mrsan.typed_config import ConfigError, from_mapping, to_dict
 
 NORM_OBS = False  # extractors scale their own inputs; VecNormalize handles returns only
 
@@ -52,8 +56,6 @@ def policy_kwargs(method: LearnedMethod) -> dict:
     """MAPPOPolicy kwargs: the actor's extractor, and the critic's only when configured
     (the policy defaults to an MLP on ``global`` when centralized, else a copy of the actor's
     extractor class on the local observation)."""
-    from mrsan.models import get_extractor_class
-
     m = method.model
     kwargs = dict(features_extractor_class=get_extractor_class(m.extractor),
                   features_extractor_kwargs=dict(m.extractor_kwargs),
@@ -153,54 +155,20 @@ def _save_checkpoint(run: _Run, model: MAPPO, venv: VecNormalize, state: Trainin
 def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None, seed: int | None = None,
           progress_bar: bool | None = None) -> Path:
     """Train (or resume) ``exp`` into ``out_dir``; returns the folder. See module docstring."""
-    method = learned_method(exp)
-    overrides = {k: v for k, v in (("env_steps", env_steps), ("seed", seed)) if v is not None}
-    if overrides:
-        from mrsan.typed_config import from_mapping
-        from mrsan.marl.train_config import TrainConfig
-
-        method = LearnedMethod(method.model, method.ppo,
-                               from_mapping(TrainConfig, to_dict(method.train) | overrides, "train."))
-    tc, pc = method.train, method.ppo
+    method = _with_overrides(learned_method(exp), env_steps=env_steps, seed=seed)
+    tc = method.train
     run = _Run(Path(out_dir))
-    run.out.mkdir(parents=True, exist_ok=True)
     resolved = resolved_config(exp, method)
-    resuming = run.has_checkpoint()
-    check_run_folder(run, resolved, resuming)
-    write_atomic(run.config, yaml.safe_dump(resolved, sort_keys=False))
+    resuming = _open_run_folder(run, resolved)
     torch.set_num_threads(tc.torch_threads)
-
     state = TrainingState.load(run.state) if resuming else TrainingState()
     state.segments += 1
+
+    # 1. build: the vec env and the model, fresh or from the checkpoint
     venv = make_vec_env(exp.env, tc.num_copies, tc.num_cpus, tc.vec_backend)
-    venv.seed(tc.seed + 7919 * (state.segments - 1))
-    if resuming:
-        venv = VecNormalize.load(str(run.vecnorm), venv)
-        venv.training = True
-        model = MAPPO.load(run.model, env=venv, device="cpu")
-    else:
-        venv = VecNormalize(venv, norm_obs=NORM_OBS, norm_reward=tc.normalize_reward,
-                            gamma=decision_gamma(exp, method))
-        batch = pc.n_steps * venv.num_envs
-        from mrsan.marl.policies import MAPPOPolicy
-
-        model = MAPPO(MAPPOPolicy, venv, learning_rate=learning_rate_schedule(pc), n_steps=pc.n_steps,
-                    batch_size=math.ceil(batch / pc.minibatches), n_epochs=pc.n_epochs,
-                    gamma=decision_gamma(exp, method), gae_lambda=pc.gae_lambda, clip_range=pc.clip_range,
-                    ent_coef=pc.ent_coef, vf_coef=pc.vf_coef, max_grad_norm=pc.max_grad_norm,
-                    normalize_advantage=pc.normalize_advantage, policy_kwargs=policy_kwargs(method),
-                    seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
-                    separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
-                    critic_warmup_updates=math.ceil(pc.critic_warmup_env_steps
-                                                    / (pc.n_steps * tc.num_copies * exp.env.steps_per_decision)),
-                    num_humans=exp.env.num_humans)
-    warm_start = None
-    if tc.init_actor_from and not resuming:
-        from mrsan.marl.warm_start import init_actor_from
-
-        warm_start = init_actor_from(model.policy, tc.init_actor_from, resolved["model"])
-        print(f"train.init_actor_from: actor ({warm_start['tensors']} tensors) from {warm_start['source']} "
-              f"({warm_start['source_env_steps']} env steps); the critic starts fresh", flush=True)
+    venv.seed(tc.seed + 7919 * (state.segments - 1))  # every segment draws new training cases
+    venv, model = _load_model(run, venv) if resuming else _build_model(exp, method, venv)
+    warm_start = None if resuming else _warm_start(model, tc, resolved)
     compiled = compile_extractors(model.policy, tc.torch_threads) if tc.compile else []
     if compiled:
         print(f"train.compile: {', '.join(compiled)} compiled for rollout and update "
@@ -208,37 +176,22 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     if resuming:
         print(f"resuming {run.out} from {state.env_steps:,} env steps (segment {state.segments})", flush=True)
     model.set_logger(configure(str(run.out / "sb3" / f"segment_{state.segments}"), ["csv", "tensorboard"]))
+    info = _record_segment(run, exp, tc, state, warm_start)
 
-    info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
-    info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
-    info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
-    if warm_start is not None:
-        info["init_actor_from"] = warm_start
-    write_json(run.run_json, info)
-
+    # 2. the callbacks: env-step counter, validation curve (+ best policy), checkpoints, bar
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
     seeds = validation_seeds(exp.env, tc.eval_episodes)
     save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
-    started_from = info.get("init_actor_from")  # a warm-started actor: its source, in every policy's metadata
-    policy_meta = lambda: dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],  # noqa: E731
-                               seed=tc.seed, env_steps=state.env_steps,
-                               agent_steps=state.env_steps * exp.env.num_robots,
-                               wall_s=round(state.wall_s, 1), git=provenance()["git"],
-                               **({"init_actor_from": started_from} if started_from else {}))
-    keeper = None
-    if tc.keep_best:
-        export_best = lambda row: export_policy(  # noqa: E731
-            model.policy, run.best / POLICY_FILE,
-            policy_meta() | {"selected": "best validation point", "validation": _jsonable(row)})
-        keeper = BestPolicyKeeper(state, save, export_best)
-        if resuming:
-            keeper.reconcile(_exported_env_steps(run.best), _curve_row(run.curve, state.best_env_steps))
-    step_cb = EnvStepCallback(state, tc.num_copies, exp.env.num_robots)
+    policy_meta = _policy_metadata(exp, resolved, tc, state, info.get("init_actor_from"))
+    keeper = _best_policy_keeper(run, model, state, save, policy_meta, resuming) if tc.keep_best else None
     val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots,
                                 on_row=keeper)
     bar = ProgressBarCallback(state, tc.env_steps, tc.progress_bar if progress_bar is None else progress_bar)
-    callbacks = CallbackList([step_cb, val_cb, CheckpointCallback(state, save, tc.checkpoint_minutes), bar])
+    callbacks = CallbackList([EnvStepCallback(state, tc.num_copies, exp.env.num_robots), val_cb,
+                              CheckpointCallback(state, save, tc.checkpoint_minutes), bar])
 
+    # 3. run: PPO until the budget of env steps is spent; any exit keeps a resumable checkpoint
+    pc = method.ppo
     env_steps_per_rollout = pc.n_steps * tc.num_copies * exp.env.steps_per_decision
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
@@ -261,18 +214,109 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
         signal.signal(signal.SIGTERM, previous)
         bar.close()
         venv.close()
+
+    # 4. export: the final model and policy, the best policy's provenance, the run summary
+    _export(run, model, state, exp, policy_meta, keeper is not None)
+    return run.out
+
+
+def _with_overrides(method: LearnedMethod, **overrides: int | None) -> LearnedMethod:
+    """The method with the command line's ``--env-steps`` / ``--seed`` (when given) in ``train``."""
+    given = {k: v for k, v in overrides.items() if v is not None}
+    if not given:
+        return method
+    return LearnedMethod(method.model, method.ppo, from_mapping(TrainConfig, to_dict(method.train) | given, "train."))
+
+
+def _open_run_folder(run: _Run, resolved: dict) -> bool:
+    """Create or check the run folder and write the resolved config; True when resuming."""
+    run.out.mkdir(parents=True, exist_ok=True)
+    resuming = run.has_checkpoint()
+    check_run_folder(run, resolved, resuming)
+    write_atomic(run.config, yaml.safe_dump(resolved, sort_keys=False))
+    return resuming
+
+
+def _build_model(exp: Experiment, method: LearnedMethod, venv) -> tuple[VecNormalize, MAPPO]:
+    """A fresh MAPPO model on the vec env, wrapped in a fresh VecNormalize."""
+    pc, tc = method.ppo, method.train
+    gamma = decision_gamma(exp, method)
+    venv = VecNormalize(venv, norm_obs=NORM_OBS, norm_reward=tc.normalize_reward, gamma=gamma)
+    batch = pc.n_steps * venv.num_envs
+    warmup_updates = math.ceil(pc.critic_warmup_env_steps / (pc.n_steps * tc.num_copies * exp.env.steps_per_decision))
+    model = MAPPO(MAPPOPolicy, venv, learning_rate=learning_rate_schedule(pc), n_steps=pc.n_steps,
+                  batch_size=math.ceil(batch / pc.minibatches), n_epochs=pc.n_epochs,
+                  gamma=gamma, gae_lambda=pc.gae_lambda, clip_range=pc.clip_range,
+                  ent_coef=pc.ent_coef, vf_coef=pc.vf_coef, max_grad_norm=pc.max_grad_norm,
+                  normalize_advantage=pc.normalize_advantage, policy_kwargs=policy_kwargs(method),
+                  seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
+                  separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
+                  critic_warmup_updates=warmup_updates, num_humans=exp.env.num_humans)
+    return venv, model
+
+
+def _load_model(run: _Run, venv) -> tuple[VecNormalize, MAPPO]:
+    """The checkpointed model and VecNormalize statistics on a new vec env."""
+    venv = VecNormalize.load(str(run.vecnorm), venv)
+    venv.training = True
+    return venv, MAPPO.load(run.model, env=venv, device="cpu")
+
+
+def _warm_start(model: MAPPO, tc: TrainConfig, resolved: dict) -> dict | None:
+    """Copy ``train.init_actor_from``'s actor into a fresh model (None when not configured)."""
+    if not tc.init_actor_from:
+        return None
+    warm = init_actor_from(model.policy, tc.init_actor_from, resolved["model"])
+    print(f"train.init_actor_from: actor ({warm['tensors']} tensors) from {warm['source']} "
+          f"({warm['source_env_steps']} env steps); the critic starts fresh", flush=True)
+    return warm
+
+
+def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: TrainingState, warm_start: dict | None) -> dict:
+    """Append this segment's provenance (git hash, command line, start) to run.json."""
+    info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
+    info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
+    info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
+    if warm_start is not None:
+        info["init_actor_from"] = warm_start
+    write_json(run.run_json, info)
+    return info
+
+
+def _policy_metadata(exp: Experiment, resolved: dict, tc: TrainConfig, state: TrainingState, started_from: dict | None):
+    """A function giving an exported policy's metadata at the current env steps."""
+    def meta() -> dict:
+        return dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],
+                    seed=tc.seed, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
+                    wall_s=round(state.wall_s, 1), git=provenance()["git"],
+                    **({"init_actor_from": started_from} if started_from else {}))
+    return meta
+
+
+def _best_policy_keeper(run: _Run, model: MAPPO, state: TrainingState, save, policy_meta, resuming: bool):
+    """``train.keep_best``: exports the policy of each new best validation point to ``best/``."""
+    export_best = lambda row: export_policy(  # noqa: E731
+        model.policy, run.best / POLICY_FILE,
+        policy_meta() | {"selected": "best validation point", "validation": _jsonable(row)})
+    keeper = BestPolicyKeeper(state, save, export_best)
+    if resuming:
+        keeper.reconcile(_exported_env_steps(run.best), _curve_row(run.curve, state.best_env_steps))
+    return keeper
+
+
+def _export(run: _Run, model: MAPPO, state: TrainingState, exp: Experiment, policy_meta, kept_best: bool) -> None:
+    """``final/`` (full SB3 state + the deployable policy), best/'s provenance, run.json's summary."""
     run.final.mkdir(exist_ok=True)
     shutil.copy2(run.model, run.final / "model.zip")
     shutil.copy2(run.vecnorm, run.final / "vecnormalize.pkl")
     export_policy(model.policy, run.final / POLICY_FILE, policy_meta())
-    if keeper is not None and (run.best / "policy.json").is_file():  # the run it was selected from
+    if kept_best and (run.best / "policy.json").is_file():  # the run it was selected from
         best_meta = json.loads((run.best / "policy.json").read_text())
         write_json(run.best / "policy.json", best_meta | {"selected_from_env_steps": state.env_steps})
     info = json.loads(run.run_json.read_text())
     info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
                 wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))
     write_json(run.run_json, info)
-    return run.out
 
 
 def _exported_env_steps(best_dir: Path) -> int | None:
@@ -287,8 +331,6 @@ def _curve_row(path: Path, env_steps: int | None) -> dict | None:
     """The curve row written at ``env_steps`` (None when there is none)."""
     if env_steps is None or not path.exists():
         return None
-    import csv
-
     with path.open() as fh:
         rows = [r for r in csv.DictReader(fh) if int(float(r["env_steps"])) == env_steps]
     return rows[-1] if rows else None

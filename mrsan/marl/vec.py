@@ -11,6 +11,9 @@ norm, SB3 must not clip per axis), bool ``dones``, per-robot info dicts with
 - ``native`` (``BatchedVecEnv`` here): all copies in one ``BatchedWorld``, one numba call per
   step — the same episodes for the same seed, without the per-step dict plumbing.
 
+``make_vec_env`` (``mrsan.marl.vec_factory``) picks the backend; it lives apart so that
+neither backend module imports the other.
+
 Env copy k's case stream is a function of (reset seed, k) in both, so copies never share a
 stream; without a seed one entropy seed is drawn.
 
@@ -22,21 +25,19 @@ world's buffers). The env itself never puts the joint state into an agent's obse
 
 from __future__ import annotations
 
-from typing import Any, Literal, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from mrsan.env.actions import check_finite_actions
 from mrsan.env.config import EnvConfig
 from mrsan.env.observations import observation_space
 from mrsan.env.parallel_env import CircleCrossingEnv, collision_kind, episode_outcome
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.env.world import BatchedWorld
-
-Backend = Literal["native", "supersuit"]
-
 
 def derive_seed(seed: int, copy_index: int) -> int:
     """Case seed of env copy ``copy_index`` when the vector env is reset with ``seed``."""
@@ -124,10 +125,7 @@ class TeamVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        if not np.all(np.isfinite(actions)):
-            bad = int(np.argwhere(~np.isfinite(actions))[0][0])
-            raise ValueError(f"action {actions[bad].tolist()!r} for vec index {bad} (copy {bad // self.num_robots}, "
-                             f"robot {bad % self.num_robots}) is not finite")
+        check_finite_actions(actions.reshape(self.num_envs // self.num_robots, self.num_robots, -1))
         self._actions = actions
 
     def close(self) -> None:
@@ -198,17 +196,3 @@ class BatchedVecEnv(TeamVecEnv):
                 rows = np.repeat(done_copies, N)
                 obs[key][rows] = fresh[key][rows]
         return obs, rewards, dones, infos
-
-
-def make_vec_env(cfg: EnvConfig, num_copies: int = 4, num_cpus: int = 1,
-                 backend: Backend = "supersuit") -> TeamVecEnv:
-    """Per-robot SB3 VecEnv with parameter sharing over ``num_copies`` env copies."""
-    if backend == "native":
-        if num_cpus != 1:
-            raise ValueError(f"num_cpus={num_cpus}: the native backend runs in one process; use 1")
-        return BatchedVecEnv(cfg, num_copies)
-    if backend == "supersuit":
-        from mrsan.marl.supersuit_vec import SuperSuitVecEnv
-
-        return SuperSuitVecEnv(cfg, num_copies, num_cpus)
-    raise ValueError(f"vec backend {backend!r} is not known; choose 'native' or 'supersuit'")

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
@@ -106,10 +105,3 @@ def waypoint_velocity(px, py, wx, wy, v_pref, time_step):
         return 0.0, 0.0
     speed = min(v_pref, dist / time_step)
     return dx / dist * speed, dy / dist * speed
-
-
-def check_finite_action(action: np.ndarray, who: str) -> None:
-    """Raise a one-line ValueError for NaN/inf in an action (the robot is not moved)."""
-    if not np.all(np.isfinite(action)):
-        raise ValueError(f"action for {who} contains a non-finite value {np.asarray(action).tolist()!r}; "
-                         "actions must be finite numbers")
