@@ -86,7 +86,8 @@ study-s3: install
 	$(S3) --seeds 2 --label disc-ascritic --set "model.critic_kwargs={local_net_arch: [128]}"
 	$(S3) --seeds 1 --label linear-mean $(LIN)
 	$(S3) --seeds 1 --label lr-linear --set ppo.lr_schedule=linear
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear
+	$(S3) --seeds 1 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}"
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
