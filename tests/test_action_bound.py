@@ -18,7 +18,7 @@ def _one_decision(cfg, action, seed=3):
     w = BatchedWorld(cfg, 1)
     w.reset_env(0, seed)
     w.step(np.asarray(action, dtype=np.float64).reshape(1, cfg.num_robots, 2))
-    return w.rpos.copy(), w.rvel.copy(), w.rtheta.copy()
+    return w.robots.pos.copy(), w.robots.vel.copy(), w.robots.theta.copy()
 
 
 @settings(max_examples=25, deadline=None)
@@ -63,5 +63,6 @@ def test_scripted_go_to_goal_reaches_every_goal(scale):
     cfg = make_env_config(num_robots=1, num_humans=0, fov_deg=90)
     seeds = np.asarray(suite_seeds(cfg, 24, "validation"))
     world, _, _ = play_batch(cfg, seeds, lambda obs: _go_to_goal(obs, scale))
-    assert world.reached.all(), f"{int((~world.reached).sum())} of {world.reached.size} robots never arrived"
-    assert not world.collision.any()
+    reached = world.robots.reached
+    assert reached.all(), f"{int((~reached).sum())} of {reached.size} robots never arrived"
+    assert not world.episode.collision.any()

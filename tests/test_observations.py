@@ -40,20 +40,21 @@ def rewrite(w):
     from mrsan.env.observations import write_frame
     from mrsan.env.world import P_FOV_HALF, P_FULL, P_RANGE
     o, P = w.obs, w.params
-    write_frame(0, w.rpos, w.rvel, w.rtheta, w.rgoal, w.rrad, w.rvpref, w.reached, w.hpos, w.hvel,
-                w.hrad, P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0, o["self"], o["self_mask"],
+    r, h = w.robots, w.humans
+    write_frame(0, r.pos, r.vel, r.theta, r.goal, r.radius, r.v_pref, r.reached, h.pos, h.vel,
+                h.radius, P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0, o["self"], o["self_mask"],
                 o["humans"], o["humans_mask"], o["robots"], o["robots_mask"], o["global"])
 
 
 def test_masks_and_zeroed_slots_in_env_frame():
     w = hand_world()
-    w.rpos[0] = [(0.0, 0.0), (0.0, -3.0)]       # robot 1 is behind/right of robot 0's wedge
-    w.rtheta[0] = [0.0, math.pi / 2]           # robot 1 looks up at robot 0
+    w.robots.pos[0] = [(0.0, 0.0), (0.0, -3.0)]  # robot 1 is behind/right of robot 0's wedge
+    w.robots.theta[0] = [0.0, math.pi / 2]  # robot 1 looks up at robot 0
     half = math.pi / 4
-    w.hpos[0] = [(3 * math.cos(half - 1e-4), 3 * math.sin(half - 1e-4)),   # just inside
+    w.humans.pos[0] = [(3 * math.cos(half - 1e-4), 3 * math.sin(half - 1e-4)),   # just inside
                  (3 * math.cos(half + 1e-4), 3 * math.sin(half + 1e-4)),   # just outside
                  (10.0 + 1e-3, 0.0)]                                        # just beyond range
-    w.hvel[0] = [(0.1, 0.2), (0.3, 0.4), (0.5, 0.6)]
+    w.humans.vel[0] = [(0.1, 0.2), (0.3, 0.4), (0.5, 0.6)]
     rewrite(w)
     o = w.obs
     np.testing.assert_array_equal(o["humans_mask"][0, 0, -1], [1.0, 0.0, 0.0])

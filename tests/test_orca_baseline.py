@@ -46,7 +46,7 @@ def test_alone_reaches_goal():
         env, outcome = play(cfg, seed)
         assert outcome == "success"
         # roughly a straight line: path ≤ 1.2 × start-goal distance
-        assert env.world.path_length[0, 0] < 1.2 * 2 * (cfg.circle_radius + cfg.spawn_noise)
+        assert env.world.episode.path_length[0, 0] < 1.2 * 2 * (cfg.circle_radius + cfg.spawn_noise)
 
 
 def test_robots_avoid_each_other_with_full_view():

@@ -35,64 +35,64 @@ def one_robot_world(**cfg):
     c = EnvConfig(**{"num_robots": 1, "num_humans": 1, "action_mode": "direct", **cfg})
     w = BatchedWorld(c, 1)
     w.reset_env(0, 0)
-    w.rvel[:] = 0.0
-    w.rtheta[:] = 0.0
-    w.hvel[:] = 0.0
+    w.robots.vel[:] = 0.0
+    w.robots.theta[:] = 0.0
+    w.humans.vel[:] = 0.0
     return w
 
 
 def place(w, robot, goal, human, human_goal=None):
-    w.rpos[0, 0] = robot
-    w.rgoal[0, 0] = goal
-    w.hpos[0, 0] = human
-    w.hgoal[0, 0] = human if human_goal is None else human_goal
+    w.robots.pos[0, 0] = robot
+    w.robots.goal[0, 0] = goal
+    w.humans.pos[0, 0] = human
+    w.humans.goal[0, 0] = human if human_goal is None else human_goal
 
 
 def test_env_progress_reward():
     w = one_robot_world()
     place(w, (0.0, 0.0), (4.0, 0.0), (0.0, 8.0))
     w.step(np.array([[[1.0, 0.0, 0.0]]]))  # a = 5 m/s² → v = 1 m/s capped, x moves 0.125 m
-    assert w.rpos[0, 0, 0] == pytest.approx(0.125)
-    assert w.rewards[0, 0] == pytest.approx(2 * 0.125)
+    assert w.robots.pos[0, 0, 0] == pytest.approx(0.125)
+    assert w.decision.rewards[0, 0] == pytest.approx(2 * 0.125)
 
 
 def test_env_discomfort_reward():
     w = one_robot_world()
     place(w, (0.0, 0.0), (0.0, -4.0), (0.95, 0.0))  # surface distance 0.95 − 0.6 = 0.35
     w.step(np.array([[[0.0, 0.0, 0.0]]]))
-    assert w.rewards[0, 0] == pytest.approx(-1 / 0.35)
-    assert w.min_human_distance[0, 0] == pytest.approx(0.35)
+    assert w.decision.rewards[0, 0] == pytest.approx(-1 / 0.35)
+    assert w.decision.min_human_distance[0, 0] == pytest.approx(0.35)
 
 
 def test_env_collision_reward_and_termination():
     w = one_robot_world()
     place(w, (0.0, 0.0), (4.0, 0.0), (0.65, 0.0))  # robot moves 0.125 → centre distance 0.525 < 0.6
     w.step(np.array([[[1.0, 0.0, 0.0]]]))
-    assert w.rewards[0, 0] == -20.0
-    assert w.terminated[0] and w.collision[0, 0] == 1
+    assert w.decision.rewards[0, 0] == -20.0
+    assert w.decision.terminated[0] and w.episode.collision[0, 0] == 1
 
 
 def test_env_goal_and_all_reached_rewards():
     c = EnvConfig(num_robots=2, num_humans=0, action_mode="direct")
     w = BatchedWorld(c, 1)
     w.reset_env(0, 0)
-    w.rvel[:] = 0.0
-    w.rtheta[:] = 0.0
-    w.rpos[0] = [(0.0, 0.0), (0.0, 3.0)]
-    w.rgoal[0] = [(0.3, 0.0), (5.0, 3.0)]  # robot 0 is 0.3 m from its goal: 0.125 m step reaches it
+    w.robots.vel[:] = 0.0
+    w.robots.theta[:] = 0.0
+    w.robots.pos[0] = [(0.0, 0.0), (0.0, 3.0)]
+    w.robots.goal[0] = [(0.3, 0.0), (5.0, 3.0)]  # robot 0 is 0.3 m from its goal: 0.125 m step reaches it
     w.step(np.array([[[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]]))
-    assert w.reached_now[0, 0] and w.rewards[0, 0] == 10.0
-    assert w.rewards[0, 1] == pytest.approx(0.25)
-    assert not w.terminated[0]
+    assert w.decision.reached_now[0, 0] and w.decision.rewards[0, 0] == 10.0
+    assert w.decision.rewards[0, 1] == pytest.approx(0.25)
+    assert not w.decision.terminated[0]
     # the parked robot brakes and gets nothing while the other still drives
     w.step(np.array([[[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]]))
-    assert w.rewards[0, 0] == 0.0
-    assert math.hypot(*w.rvel[0, 0]) < 1e-9
+    assert w.decision.rewards[0, 0] == 0.0
+    assert math.hypot(*w.robots.vel[0, 0]) < 1e-9
     # place robot 1 next to its goal: every robot gets +5 on the step all are at goal
-    w.rpos[0, 1] = (4.8, 3.0)
+    w.robots.pos[0, 1] = (4.8, 3.0)
     w.step(np.array([[[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]]))
-    assert w.terminated[0]
-    np.testing.assert_allclose(w.rewards[0], [5.0, 5.0])
+    assert w.decision.terminated[0]
+    np.testing.assert_allclose(w.decision.rewards[0], [5.0, 5.0])
 
 
 def test_macro_reward_is_discounted_sum_of_local_rewards():
@@ -100,23 +100,23 @@ def test_macro_reward_is_discounted_sum_of_local_rewards():
     place(w, (0.0, 0.0), (4.0, 0.0), (0.0, 8.0))
     w.step(np.array([[[1.0, 0.0]]]))  # waypoint 0.5 m ahead: two local steps
     x1 = 0.125                     # step 1: 0 → 1 m/s, moves 0.125 m (reward 2·0.125)
-    x2 = w.rpos[0, 0, 0]           # step 2: tracks the waypoint
+    x2 = w.robots.pos[0, 0, 0]           # step 2: tracks the waypoint
     expected = 2 * x1 + C.gamma * 2 * (x2 - x1)
-    assert w.steps_done[0] == 2
-    assert w.rewards[0, 0] == pytest.approx(expected)
+    assert w.decision.steps_done[0] == 2
+    assert w.decision.rewards[0, 0] == pytest.approx(expected)
 
 
 def test_parked_robot_is_invisible_to_collisions_with_humans():
     w = one_robot_world(num_robots=2)
-    w.rpos[0] = [(0.0, 0.0), (0.0, 4.0)]
-    w.rgoal[0] = [(0.0, 0.0), (0.0, -4.0)]
-    w.reached[0, 0] = True
-    w.hpos[0, 0] = (0.3, 0.0)  # a human walks right through the parked robot
-    w.hgoal[0, 0] = (0.3, 0.0)
+    w.robots.pos[0] = [(0.0, 0.0), (0.0, 4.0)]
+    w.robots.goal[0] = [(0.0, 0.0), (0.0, -4.0)]
+    w.robots.reached[0, 0] = True
+    w.humans.pos[0, 0] = (0.3, 0.0)  # a human walks right through the parked robot
+    w.humans.goal[0, 0] = (0.3, 0.0)
     w.step(np.zeros((1, 2, 3)))
-    assert w.collision[0, 0] == 0 and not w.terminated[0]
+    assert w.episode.collision[0, 0] == 0 and not w.decision.terminated[0]
     # ... but a moving robot still collides with it
-    w.rpos[0, 1] = (-0.5, 0.1)
+    w.robots.pos[0, 1] = (-0.5, 0.1)
     w.step(np.zeros((1, 2, 3)))
-    assert w.terminated[0] and w.collision[0, 0] == 2 and w.collision[0, 1] == 2
-    assert w.rewards[0, 0] == -20.0
+    assert w.decision.terminated[0] and w.episode.collision[0, 0] == 2 and w.episode.collision[0, 1] == 2
+    assert w.decision.rewards[0, 0] == -20.0

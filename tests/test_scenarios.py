@@ -50,15 +50,15 @@ def test_humans_get_new_goals_and_keep_moving():
     env = mrsan.make_env(num_robots=1, num_humans=4)
     env.reset(seed=2)
     w = env.unwrapped.world
-    goals0 = w.hgoal[0].copy()
+    goals0 = w.humans.goal[0].copy()
     # park the robot far away so the episode runs to the time limit
-    w.rpos[0, 0] = (50.0, 50.0)
-    w.rgoal[0, 0] = (80.0, 80.0)
-    w.reached[0, 0] = False
+    w.robots.pos[0, 0] = (50.0, 50.0)
+    w.robots.goal[0, 0] = (80.0, 80.0)
+    w.robots.reached[0, 0] = False
     while env.agents:
         env.step({"robot_0": np.zeros(2, np.float32)})
-    assert not np.allclose(w.hgoal[0], goals0)
-    assert np.linalg.norm(w.hvel[0], axis=1).max() > 0.1
+    assert not np.allclose(w.humans.goal[0], goals0)
+    assert np.linalg.norm(w.humans.vel[0], axis=1).max() > 0.1
 
 
 def test_too_crowded_circle_is_a_clear_error():

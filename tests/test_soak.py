@@ -19,16 +19,17 @@ def test_the_checks_catch_broken_physics():
     w = BatchedWorld(cfg, 1)
     w.reset_env(0, 3)
     live = np.ones(1, bool)
-    before = dict(rpos=w.rpos.copy(), rvel=w.rvel.copy(), rtheta=w.rtheta.copy(), hpos=w.hpos.copy(),
-                  start=w.rpos.copy(), live=live)
+    before = dict(rpos=w.robots.pos.copy(), rvel=w.robots.vel.copy(), rtheta=w.robots.theta.copy(),
+                  hpos=w.humans.pos.copy(),
+                  start=w.robots.pos.copy(), live=live)
     w.step(np.zeros((1, 2, 3)), live)
     clean = dict.fromkeys(INVARIANTS, 0)
     check_step(cfg, before, w, np.ones((1, 2), bool), clean)
     assert sum(clean.values()) == 0
-    w.rvel[0, 0] = (3.0, 0.0)          # faster than v_pref, an impossible acceleration
-    w.rtheta[0, 1] += 1.0               # a turn beyond Δθ_max
-    w.rpos[0, 1] += 2.0                 # a jump
-    w.hpos[0, 0] = (40.0, 0.0)          # a human far outside the arena
+    w.robots.vel[0, 0] = (3.0, 0.0)  # faster than v_pref, an impossible acceleration
+    w.robots.theta[0, 1] += 1.0  # a turn beyond Δθ_max
+    w.robots.pos[0, 1] += 2.0  # a jump
+    w.humans.pos[0, 0] = (40.0, 0.0)  # a human far outside the arena
     w.obs["humans"][0, 0, -1, 0, 0] = np.nan
     broken = dict.fromkeys(INVARIANTS, 0)
     check_step(cfg, before, w, np.ones((1, 2), bool), broken)

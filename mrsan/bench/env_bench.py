@@ -32,9 +32,9 @@ def _world_rate(cfg: EnvConfig, num_envs: int, seconds: float) -> dict:
     while time.perf_counter() - t0 < seconds:
         for k in range(64):
             w.step(actions[k])
-            env_steps += int(w.steps_done.sum())
+            env_steps += int(w.decision.steps_done.sum())
             decisions += num_envs
-            done = np.flatnonzero(w.terminated | w.truncated)
+            done = np.flatnonzero(w.decision.terminated | w.decision.truncated)
             for e in done:
                 w.reset_env(int(e), next_seed)
                 next_seed += 1

@@ -66,14 +66,14 @@ def check_step(cfg: EnvConfig, before: dict, w: BatchedWorld, moved: np.ndarray,
     """Add this step's violations to ``counts``; ``moved`` [E, N]: robots that were driving."""
     dt = cfg.time_step
     v0 = np.hypot(before["rvel"][..., 0], before["rvel"][..., 1])
-    v1 = np.hypot(w.rvel[..., 0], w.rvel[..., 1])
-    dth = np.abs(_wrap(w.rtheta - before["rtheta"]))
+    v1 = np.hypot(w.robots.vel[..., 0], w.robots.vel[..., 1])
+    dth = np.abs(_wrap(w.robots.theta - before["rtheta"]))
     lim = np.where(v0 >= cfg.rotate_in_place_speed, np.minimum(cfg.max_turn, v0 * dt / max(cfg.min_turn_radius, 1e-12)),
                    cfg.max_turn) if cfg.min_turn_radius > 0 else np.full_like(v0, cfg.max_turn)
-    vr = np.stack([v0 * np.cos(w.rtheta), v0 * np.sin(w.rtheta)], -1)
-    acc = np.hypot(*(w.rvel - vr).transpose(2, 0, 1)) / dt
-    disp = np.hypot(*(w.rpos - before["rpos"]).transpose(2, 0, 1))
-    start_dist = np.hypot(*(w.rpos - before["start"]).transpose(2, 0, 1))
+    vr = np.stack([v0 * np.cos(w.robots.theta), v0 * np.sin(w.robots.theta)], -1)
+    acc = np.hypot(*(w.robots.vel - vr).transpose(2, 0, 1)) / dt
+    disp = np.hypot(*(w.robots.pos - before["rpos"]).transpose(2, 0, 1))
+    start_dist = np.hypot(*(w.robots.pos - before["start"]).transpose(2, 0, 1))
     counts["speed"] += int(((v1 > cfg.robot_v_pref + EPS) & moved).sum())
     counts["accel"] += int(((acc > cfg.max_accel + 1e-5) & moved).sum())
     counts["turn"] += int(((dth > lim + EPS) & moved).sum())
@@ -81,14 +81,15 @@ def check_step(cfg: EnvConfig, before: dict, w: BatchedWorld, moved: np.ndarray,
     counts["bounds"] += int(((start_dist > cfg.robot_v_pref * cfg.time_limit + EPS) & moved).sum())
     if cfg.num_humans:
         live = before["live"][:, None]
-        hv = np.hypot(w.hvel[..., 0], w.hvel[..., 1])
-        hd = np.hypot(*(w.hpos - before["hpos"]).transpose(2, 0, 1))
-        hr = np.hypot(w.hpos[..., 0], w.hpos[..., 1])
+        hv = np.hypot(w.humans.vel[..., 0], w.humans.vel[..., 1])
+        hd = np.hypot(*(w.humans.pos - before["hpos"]).transpose(2, 0, 1))
+        hr = np.hypot(w.humans.pos[..., 0], w.humans.pos[..., 1])
         ring = cfg.circle_radius + cfg.spawn_noise * math.sqrt(2) + BOUNDS_MARGIN
         counts["speed"] += int(((hv > cfg.human_v_pref + EPS) & live).sum())
         counts["displacement"] += int(((hd > cfg.human_v_pref * dt + EPS) & live).sum())
         counts["bounds"] += int(((hr > ring) & live).sum())
-    arrays = [w.rpos, w.rvel, w.rtheta, w.hpos, w.hvel, w.rewards, *w.obs.values()]
+    arrays = [w.robots.pos, w.robots.vel, w.robots.theta, w.humans.pos, w.humans.vel,
+              w.decision.rewards, *w.obs.values()]
     counts["finite"] += int(sum((~np.isfinite(a)).sum() for a in arrays))
 
 
@@ -106,22 +107,23 @@ def soak_config(cfg: EnvConfig, driver: str, episodes: int, seed: int = 0) -> di
         w = BatchedWorld(cfg, n)
         for e in range(n):
             w.reset_env(e, int(rng.integers(0, 2**30)))
-        start = w.rpos.copy()
+        start = w.robots.pos.copy()
         while True:
-            live = ~(w.terminated | w.truncated)
+            live = ~(w.decision.terminated | w.decision.truncated)
             if not live.any():
                 break
-            before = dict(rpos=w.rpos.copy(), rvel=w.rvel.copy(), rtheta=w.rtheta.copy(), hpos=w.hpos.copy(),
+            before = dict(rpos=w.robots.pos.copy(), rvel=w.robots.vel.copy(),
+                          rtheta=w.robots.theta.copy(), hpos=w.humans.pos.copy(),
                           start=start, live=live)
-            moved = live[:, None] & ~w.reached
+            moved = live[:, None] & ~w.robots.reached
             w.step(act(w), live)
             check_step(cfg, before, w, moved, counts)
             steps += int(live.sum())
-        counts["episode_length"] += int((w.t > cfg.max_steps).sum())
-        collided = (w.collision != 0).any(1)
-        outcomes["success"] += int((w.reached.all(1) & ~collided).sum())
+        counts["episode_length"] += int((w.episode.t > cfg.max_steps).sum())
+        collided = (w.episode.collision != 0).any(1)
+        outcomes["success"] += int((w.robots.reached.all(1) & ~collided).sum())
         outcomes["collision"] += int(collided.sum())
-        outcomes["timeout"] += int((~collided & ~w.reached.all(1)).sum())
+        outcomes["timeout"] += int((~collided & ~w.robots.reached.all(1)).sum())
         played += n
     return {"driver": driver, "episodes": played, "env_steps": steps, "violations": counts,
             "outcomes": outcomes, "wall_s": round(time.perf_counter() - t0, 2)}

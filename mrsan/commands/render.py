@@ -65,5 +65,5 @@ def run(args: argparse.Namespace) -> int:
         obs, _, _, _, infos = env.step(actions)
     outcome = next(iter(infos.values())).get("outcome", "") if infos else ""
     out = save_gif(EpisodeTrace.from_env(env, outcome), Path(args.out), fps=args.fps)
-    print(f"wrote {out} ({outcome}, {env.world.t[0]} steps)")
+    print(f"wrote {out} ({outcome}, {env.world.episode.t[0]} steps)")
     return 0

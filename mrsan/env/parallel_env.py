@@ -112,28 +112,28 @@ class CircleCrossingEnv(ParallelEnv):
             batch[0, i] = a
         w = self.world
         w.step(batch)
-        terminated = bool(w.terminated[0])
-        truncated = bool(w.truncated[0])
+        terminated = bool(w.decision.terminated[0])
+        truncated = bool(w.decision.truncated[0])
         obs = self._observations()
-        rewards = {a: float(w.rewards[0, i]) for i, a in enumerate(self.possible_agents)}
+        rewards = {a: float(w.decision.rewards[0, i]) for i, a in enumerate(self.possible_agents)}
         terms = {a: terminated for a in self.possible_agents}
         truncs = {a: truncated for a in self.possible_agents}
         infos = {}
         for i, a in enumerate(self.possible_agents):
-            flags = int(w.collision[0, i])
+            flags = int(w.episode.collision[0, i])
             info = {
-                "reached_goal": bool(w.reached_now[0, i]),
-                "at_goal": bool(w.reached[0, i]),
+                "reached_goal": bool(w.decision.reached_now[0, i]),
+                "at_goal": bool(w.robots.reached[0, i]),
                 "collision": collision_kind(flags),
                 "collision_human": bool(flags & COLL_HUMAN),
                 "collision_robot": bool(flags & COLL_ROBOT),
                 # min surface distance to any human during this decision, while navigating
                 # (inf once parked: humans walk through parked robots)
-                "min_human_distance": float(w.min_human_distance[0, i]),
-                "env_steps": int(w.steps_done[0]),
+                "min_human_distance": float(w.decision.min_human_distance[0, i]),
+                "env_steps": int(w.decision.steps_done[0]),
             }
             if terminated or truncated:
-                info["outcome"] = episode_outcome(w.collision[0], bool(w.reached[0].all()))
+                info["outcome"] = episode_outcome(w.episode.collision[0], bool(w.robots.reached[0].all()))
             infos[a] = info
         if terminated or truncated:
             self.agents = []

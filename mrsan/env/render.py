@@ -43,10 +43,10 @@ class EpisodeTrace:
         w = env.unwrapped.world
         if not w.record:
             raise ValueError("this env does not record trajectories; create it with render_mode='rgb_array'")
-        t = int(w.t[0])
+        t = int(w.episode.t[0])
         cfg = w.cfg
-        return cls(w.trace_robots[0, : t + 1].copy(), w.trace_humans[0, : t + 1].copy(),
-                   w.rgoal[0].copy(), cfg.robot_radius, cfg.human_radius, cfg.fov_deg,
+        return cls(w.trace.robots[0, : t + 1].copy(), w.trace.humans[0, : t + 1].copy(),
+                   w.robots.goal[0].copy(), cfg.robot_radius, cfg.human_radius, cfg.fov_deg,
                    cfg.sensor_range, cfg.time_step, cfg.circle_radius, outcome)
 
 

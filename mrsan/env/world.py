@@ -6,11 +6,27 @@ live env by one decision (T local steps in macro mode, one in direct mode): huma
 by ORCA (robots are invisible to them), robots by SPEC §2 dynamics, then collisions,
 goals, rewards and the next observation frame are computed — all inside ``_step_kernel``.
 The PettingZoo env wraps one of these with E = 1; benchmarks and batched adapters use E > 1.
+
+The state lives in named containers (``typing.NamedTuple``s of arrays, one per role), the
+world's attributes: ``world.robots``, ``world.humans``, ``world.decision`` (per-decision
+outputs), ``world.episode`` (per-episode accumulators), ``world.scratch`` (ORCA work arrays)
+and ``world.trace`` (recorded trajectories); ``world.obs`` keeps the observation buffers
+keyed like the observation space, and the kernels see them as ``Observations``.
+``RobotScratch`` holds the per-call work arrays ``_step_kernel`` allocates itself.
+Python hands the containers to the kernels as plain tuples (``world._kernel_args``, a
+``KernelState`` of them; ``_step_kernel`` takes ``world._kernel_state``, the same as one
+plain nested tuple): numba types plain tuples of arrays on its fast path, while NamedTuple
+arguments would add about 15 µs to every ``_step_kernel`` call (~0.35 µs per field,
+measured), 15–30 % of an E = 1 step. Each kernel entry point re-wraps the tuples as the
+NamedTuples at its top (free in compiled code); kernels pass containers to each other and
+bind the fields they use to local names, by name, once at their top, so the hot loops
+index plain arrays as before.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -32,6 +48,116 @@ from mrsan.sim.scenarios import new_human_goal, sample_circle_crossing
 # collision flags per robot
 COLL_HUMAN = 1
 COLL_ROBOT = 2
+
+
+# Kernel state containers (E envs, N robots, M humans, L history frames,
+# K = max(N−1, 1) other-robot slots, G = N·10 + M·5 + N, S = trace length,
+# Kn = ORCA neighbour slots). float64 unless noted.
+class Robots(NamedTuple):
+    """Robot state: ``pos``, ``vel``, ``acc`` (last realised acceleration) [E, N, 2];
+    ``theta``, ``radius``, ``v_pref`` [E, N]; ``goal`` [E, N, 2]; ``reached`` [E, N] bool."""
+    pos: np.ndarray
+    vel: np.ndarray
+    theta: np.ndarray
+    goal: np.ndarray
+    radius: np.ndarray
+    v_pref: np.ndarray
+    reached: np.ndarray
+    acc: np.ndarray
+
+
+class Humans(NamedTuple):
+    """Human state: ``pos``, ``vel``, ``goal`` [E, M, 2]; ``radius`` [E, M]; ORCA's
+    ``orca_radius`` and ``v_max`` [M]; ``rng_state`` [E] uint64 (goal-change stream)."""
+    pos: np.ndarray
+    vel: np.ndarray
+    goal: np.ndarray
+    radius: np.ndarray
+    orca_radius: np.ndarray
+    v_max: np.ndarray
+    rng_state: np.ndarray
+
+
+class Observations(NamedTuple):
+    """The float32 observation buffers, one per ``world.obs`` key (``self_`` is "self",
+    ``global_`` is "global"): ``self_`` [E, N, L, 9], ``self_mask`` [E, N, L],
+    ``humans`` [E, N, L, M, 5], ``humans_mask`` [E, N, L, M], ``robots`` [E, N, L, K, 5],
+    ``robots_mask`` [E, N, L, K], ``global_`` [E, N, G]."""
+    self_: np.ndarray
+    self_mask: np.ndarray
+    humans: np.ndarray
+    humans_mask: np.ndarray
+    robots: np.ndarray
+    robots_mask: np.ndarray
+    global_: np.ndarray
+
+
+class Decision(NamedTuple):
+    """Per-decision outputs: ``rewards`` [E, N] (discounted sum over the local steps),
+    ``reached_now`` [E, N] bool, ``min_human_distance`` [E, N]; ``steps_done`` [E] int64,
+    ``terminated``, ``truncated`` [E] bool."""
+    rewards: np.ndarray
+    reached_now: np.ndarray
+    min_human_distance: np.ndarray
+    steps_done: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+
+class Episode(NamedTuple):
+    """Per-episode accumulators: ``collision`` [E, N] int8 (COLL_* flags),
+    ``min_human_distance``, ``discomfort_distance_sum``, ``path_length``, ``jerk_sum``
+    [E, N]; ``discomfort_steps``, ``reach_step`` [E, N] int64; ``t`` [E] int64 (local steps)."""
+    collision: np.ndarray
+    min_human_distance: np.ndarray
+    discomfort_steps: np.ndarray
+    discomfort_distance_sum: np.ndarray
+    path_length: np.ndarray
+    jerk_sum: np.ndarray
+    reach_step: np.ndarray
+    t: np.ndarray
+
+
+class CrowdScratch(NamedTuple):
+    """ORCA work arrays, reused for every env: ``pref``, ``tmp_pos``, ``tmp_vel`` [M, 2];
+    ``idx`` [Kn] int64, ``dist`` [Kn], ``lines`` [2, Kn, 4] (``make_orca_scratch``)."""
+    pref: np.ndarray
+    tmp_pos: np.ndarray
+    tmp_vel: np.ndarray
+    idx: np.ndarray
+    dist: np.ndarray
+    lines: np.ndarray
+
+
+class Trace(NamedTuple):
+    """Recorded trajectories (only written when ``record``; S = max_steps + 1, else 1):
+    ``robots`` [E, S, N, 5] = px, py, vx, vy, θ; ``humans`` [E, S, M, 4] = px, py, vx, vy."""
+    robots: np.ndarray
+    humans: np.ndarray
+
+
+class RobotScratch(NamedTuple):
+    """Per-call work arrays ``_step_kernel`` allocates: ``waypoints`` [N, 2]; the local
+    step's ``reward``, ``goal_prev``, ``human_dist`` [N] and ``parked``, ``reached_now`` [N] bool."""
+    waypoints: np.ndarray
+    reward: np.ndarray
+    parked: np.ndarray
+    goal_prev: np.ndarray
+    reached_now: np.ndarray
+    human_dist: np.ndarray
+
+
+class KernelState(NamedTuple):
+    """Every container a decision touches, each as a plain tuple of its arrays. The world
+    hands ``_step_kernel`` this as one plain tuple (``world._kernel_state``), which the
+    kernel re-wraps (``KernelState(*state)``, then ``Robots(*st.robots)`` …)."""
+    robots: tuple
+    humans: tuple
+    observations: tuple
+    decision: tuple
+    episode: tuple
+    crowd_scratch: tuple
+    trace: tuple
 
 
 def kernel_params(cfg: EnvConfig) -> np.ndarray:
@@ -83,14 +209,22 @@ def _human_pref_velocity(hpos, hgoal, e, j, v_pref, radius, out):
 
 
 @njit(cache=True)
-def _local_step(e, P, actions, waypoints,
-                rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
-                hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state,
-                pref, tmp_pos, tmp_vel, s_idx, s_dist, s_lines,
-                r_local, parked, goal_prev, reached_now, hd,
-                coll, min_hd, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t):
-    """One Δt for env e. Writes r_local[N], reached_now[N], coll[e, :]; returns
-    (any_collision, all_reached). ``parked``, ``goal_prev`` and ``hd`` are [N] scratch."""
+def _local_step(e, P, actions, rob, hum, crowd, work, dec, ep):
+    """One Δt for env e. Writes work.reward[N], work.reached_now[N], ep.collision[e, :];
+    returns (any_collision, all_reached). ``work.parked``, ``.goal_prev`` and ``.human_dist``
+    are [N] scratch; ``work.waypoints`` are the decision's macro waypoints."""
+    # the fields under the kernel's local names (bound once; the loops below index these)
+    rpos, rvel, rtheta, rgoal, rrad = rob.pos, rob.vel, rob.theta, rob.goal, rob.radius
+    rvpref, reached, racc = rob.v_pref, rob.reached, rob.acc
+    hpos, hvel, hgoal, hrad = hum.pos, hum.vel, hum.goal, hum.radius
+    h_orca_r, h_vmax, rng_state = hum.orca_radius, hum.v_max, hum.rng_state
+    pref, tmp_pos, tmp_vel = crowd.pref, crowd.tmp_pos, crowd.tmp_vel
+    s_idx, s_dist, s_lines = crowd.idx, crowd.dist, crowd.lines
+    waypoints, r_local, parked = work.waypoints, work.reward, work.parked
+    goal_prev, reached_now, hd = work.goal_prev, work.reached_now, work.human_dist
+    min_hd = dec.min_human_distance
+    coll, disc_steps, disc_sum = ep.collision, ep.discomfort_steps, ep.discomfort_distance_sum
+    path_len, jerk_sum, reach_step, t = ep.path_length, ep.jerk_sum, ep.reach_step, ep.t
     N = rpos.shape[1]
     M = hpos.shape[1]
     dt = P[P_DT]
@@ -193,25 +327,32 @@ def _local_step(e, P, actions, waypoints,
 
 
 @njit(cache=True)
-def _step_kernel(P, actions, live,
-                 rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
-                 hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state,
-                 pref, tmp_pos, tmp_vel, s_idx, s_dist, s_lines,
-                 rewards, reached_dec, coll, min_hd_dec, disc_steps, disc_sum, path_len, jerk_sum,
-                 reach_step, t, terminated, truncated, steps_done,
-                 self_h, self_m, hum_h, hum_m, rob_h, rob_m, glob,
-                 trace_r, trace_h, record):
+def _step_kernel(P, actions, live, state, record):
+    """One decision for every live env. ``state`` is ``KernelState`` as plain tuples
+    (``BatchedWorld._kernel_state``); it is re-wrapped into the named containers here."""
+    st = KernelState(*state)
+    rob = Robots(*st.robots)
+    hum = Humans(*st.humans)
+    obs = Observations(*st.observations)
+    dec = Decision(*st.decision)
+    ep = Episode(*st.episode)
+    crowd = CrowdScratch(*st.crowd_scratch)
+    tr = Trace(*st.trace)
+    rpos, rvel, rtheta = rob.pos, rob.vel, rob.theta
+    hpos, hvel = hum.pos, hum.vel
+    rewards, reached_dec, min_hd_dec = dec.rewards, dec.reached_now, dec.min_human_distance
+    terminated, truncated, steps_done = dec.terminated, dec.truncated, dec.steps_done
+    t = ep.t
+    trace_r, trace_h = tr.robots, tr.humans
     E = rpos.shape[0]
     N = rpos.shape[1]
     T = int(P[P_T])
     gamma = P[P_GAMMA]
     max_steps = int(P[P_MAX_STEPS])
-    waypoints = np.zeros((N, 2))
-    r_local = np.zeros(N)
-    parked = np.zeros(N, dtype=np.bool_)
-    goal_prev = np.zeros(N)
-    reached_now = np.zeros(N, dtype=np.bool_)
-    hd = np.zeros(N)
+    work = RobotScratch(waypoints=np.zeros((N, 2)), reward=np.zeros(N),
+                        parked=np.zeros(N, dtype=np.bool_), goal_prev=np.zeros(N),
+                        reached_now=np.zeros(N, dtype=np.bool_), human_dist=np.zeros(N))
+    waypoints, r_local, reached_now = work.waypoints, work.reward, work.reached_now
     for e in range(E):
         if not live[e]:
             continue
@@ -238,11 +379,7 @@ def _step_kernel(P, actions, live,
         disc = 1.0
         steps_done[e] = 0
         for k in range(T):
-            any_coll, all_reached = _local_step(
-                e, P, actions, waypoints, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, racc,
-                hpos, hvel, hgoal, hrad, h_orca_r, h_vmax, rng_state, pref, tmp_pos, tmp_vel,
-                s_idx, s_dist, s_lines, r_local, parked, goal_prev, reached_now, hd, coll,
-                min_hd_dec, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t)
+            any_coll, all_reached = _local_step(e, P, actions, rob, hum, crowd, work, dec, ep)
             steps_done[e] += 1
             for i in range(N):
                 rewards[e, i] += disc * r_local[i]
@@ -268,17 +405,27 @@ def _step_kernel(P, actions, live,
             if t[e] >= max_steps:
                 truncated[e] = True
                 break
-        write_frame(e, rpos, rvel, rtheta, rgoal, rrad, rvpref, reached, hpos, hvel, hrad,
-                    P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0.0,
-                    self_h, self_m, hum_h, hum_m, rob_h, rob_m, glob)
+        write_frame(e, rob.pos, rob.vel, rob.theta, rob.goal, rob.radius, rob.v_pref, rob.reached,
+                    hum.pos, hum.vel, hum.radius, P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0.0,
+                    obs.self_, obs.self_mask, obs.humans, obs.humans_mask, obs.robots,
+                    obs.robots_mask, obs.global_)
 
 
 @njit(cache=True)
-def _reset_state(e, robot_pos, robot_goal, human_pos, human_goal, rpos, rvel, rtheta, rgoal,
-                 reached, racc, hpos, hvel, hgoal, rewards, reached_now, collision, min_hd,
-                 ep_min_hd, disc_steps, disc_sum, path_len, jerk_sum, reach_step, t, steps_done,
-                 terminated, truncated):
-    """Put env e at the start of a case: robots at rest facing their goals, counters cleared."""
+def _reset_state(e, robot_pos, robot_goal, human_pos, human_goal, robots, humans, decision, episode):
+    """Put env e at the start of a case: robots at rest facing their goals, counters cleared.
+    The containers arrive as plain tuples (fields of ``world._kernel_args``)."""
+    rob = Robots(*robots)
+    hum = Humans(*humans)
+    dec = Decision(*decision)
+    ep = Episode(*episode)
+    rpos, rvel, rtheta, rgoal, reached, racc = rob.pos, rob.vel, rob.theta, rob.goal, rob.reached, rob.acc
+    hpos, hvel, hgoal = hum.pos, hum.vel, hum.goal
+    rewards, reached_now, min_hd = dec.rewards, dec.reached_now, dec.min_human_distance
+    steps_done, terminated, truncated = dec.steps_done, dec.terminated, dec.truncated
+    collision, ep_min_hd, disc_steps = ep.collision, ep.min_human_distance, ep.discomfort_steps
+    disc_sum, path_len, jerk_sum = ep.discomfort_distance_sum, ep.path_length, ep.jerk_sum
+    reach_step, t = ep.reach_step, ep.t
     for i in range(rpos.shape[1]):
         rpos[e, i] = robot_pos[i]
         rgoal[e, i] = robot_goal[i]
@@ -316,46 +463,43 @@ class BatchedWorld:
         self.params = kernel_params(cfg)
         self.action_dim = 2 if cfg.action_mode == "macro" else 3
         f = np.float64
-        self.rpos = np.zeros((E, N, 2), f)
-        self.rvel = np.zeros((E, N, 2), f)
-        self.rtheta = np.zeros((E, N), f)
-        self.rgoal = np.zeros((E, N, 2), f)
-        self.rrad = np.full((E, N), cfg.robot_radius, f)
-        self.rvpref = np.full((E, N), cfg.robot_v_pref, f)
-        self.reached = np.zeros((E, N), np.bool_)
-        self.racc = np.zeros((E, N, 2), f)
-        self.hpos = np.zeros((E, M, 2), f)
-        self.hvel = np.zeros((E, M, 2), f)
-        self.hgoal = np.zeros((E, M, 2), f)
-        self.hrad = np.full((E, M), cfg.human_radius, f)
-        self.h_orca_r = np.full(M, cfg.human_orca_radius, f)
-        self.h_vmax = np.full(M, cfg.human_v_pref, f)
-        self.rng_state = np.zeros(E, np.uint64)
-        self._pref = np.zeros((M, 2), f)
-        self._tmp_pos = np.zeros((M, 2), f)
-        self._tmp_vel = np.zeros((M, 2), f)
-        self._scratch = make_orca_scratch(M, cfg.orca_max_neighbors, f)
-        # per-decision outputs
-        self.rewards = np.zeros((E, N), f)
-        self.reached_now = np.zeros((E, N), np.bool_)
-        self.min_human_distance = np.full((E, N), np.inf, f)
-        self.steps_done = np.zeros(E, np.int64)
-        self.terminated = np.zeros(E, np.bool_)
-        self.truncated = np.zeros(E, np.bool_)
-        # per-episode accumulators
-        self.collision = np.zeros((E, N), np.int8)
-        self.episode_min_human_distance = np.full((E, N), np.inf, f)
-        self.discomfort_steps = np.zeros((E, N), np.int64)
-        self.discomfort_distance_sum = np.zeros((E, N), f)  # Σ d over discomfort steps
-        self.path_length = np.zeros((E, N), f)
-        self.jerk_sum = np.zeros((E, N), f)
-        self.reach_step = np.full((E, N), -1, np.int64)
-        self.t = np.zeros(E, np.int64)
-        self.obs = allocate_buffers(E, N, M, L)
+        self.robots = rob = Robots(
+            pos=np.zeros((E, N, 2), f), vel=np.zeros((E, N, 2), f), theta=np.zeros((E, N), f),
+            goal=np.zeros((E, N, 2), f), radius=np.full((E, N), cfg.robot_radius, f),
+            v_pref=np.full((E, N), cfg.robot_v_pref, f), reached=np.zeros((E, N), np.bool_),
+            acc=np.zeros((E, N, 2), f))
+        self.humans = hum = Humans(
+            pos=np.zeros((E, M, 2), f), vel=np.zeros((E, M, 2), f), goal=np.zeros((E, M, 2), f),
+            radius=np.full((E, M), cfg.human_radius, f),
+            orca_radius=np.full(M, cfg.human_orca_radius, f),
+            v_max=np.full(M, cfg.human_v_pref, f), rng_state=np.zeros(E, np.uint64))
+        idx, dist, lines = make_orca_scratch(M, cfg.orca_max_neighbors, f)
+        self.scratch = CrowdScratch(pref=np.zeros((M, 2), f), tmp_pos=np.zeros((M, 2), f),
+                                    tmp_vel=np.zeros((M, 2), f), idx=idx, dist=dist, lines=lines)
+        self.decision = dec = Decision(
+            rewards=np.zeros((E, N), f), reached_now=np.zeros((E, N), np.bool_),
+            min_human_distance=np.full((E, N), np.inf, f), steps_done=np.zeros(E, np.int64),
+            terminated=np.zeros(E, np.bool_), truncated=np.zeros(E, np.bool_))
+        self.episode = ep = Episode(
+            collision=np.zeros((E, N), np.int8), min_human_distance=np.full((E, N), np.inf, f),
+            discomfort_steps=np.zeros((E, N), np.int64),
+            discomfort_distance_sum=np.zeros((E, N), f),  # Σ d over discomfort steps
+            path_length=np.zeros((E, N), f), jerk_sum=np.zeros((E, N), f),
+            reach_step=np.full((E, N), -1, np.int64), t=np.zeros(E, np.int64))
+        self.obs = o = allocate_buffers(E, N, M, L)  # keyed like the observation space
+        obs_view = Observations(
+            self_=o["self"], self_mask=o["self_mask"], humans=o["humans"],
+            humans_mask=o["humans_mask"], robots=o["robots"], robots_mask=o["robots_mask"],
+            global_=o["global"])
         self.record = bool(record)
         S = cfg.max_steps + 1 if record else 1
-        self.trace_robots = np.zeros((E, S, N, 5), f)
-        self.trace_humans = np.zeros((E, S, M, 4), f)
+        self.trace = Trace(robots=np.zeros((E, S, N, 5), f), humans=np.zeros((E, S, M, 4), f))
+        self._kernel_args = KernelState(
+            robots=tuple(self.robots), humans=tuple(self.humans),
+            observations=tuple(obs_view), decision=tuple(self.decision),
+            episode=tuple(self.episode), crowd_scratch=tuple(self.scratch),
+            trace=tuple(self.trace))
+        self._kernel_state = tuple(self._kernel_args)  # what _step_kernel takes
 
     # ----------------------------------------------------------------- reset
     def reset_env(self, e: int, seed: int | None) -> None:
@@ -365,29 +509,23 @@ class BatchedWorld:
             rng, cfg.num_robots, cfg.num_humans, circle_radius=cfg.circle_radius,
             noise=cfg.spawn_noise, clearance=cfg.spawn_clearance,
             robot_radius=cfg.robot_radius, human_radius=cfg.human_radius)
+        k = self._kernel_args
         _reset_state(e, case.robot_pos, case.robot_goal, case.human_pos, case.human_goal,
-                     self.rpos, self.rvel, self.rtheta, self.rgoal, self.reached, self.racc,
-                     self.hpos, self.hvel, self.hgoal, self.rewards, self.reached_now,
-                     self.collision, self.min_human_distance, self.episode_min_human_distance,
-                     self.discomfort_steps, self.discomfort_distance_sum, self.path_length,
-                     self.jerk_sum, self.reach_step, self.t, self.steps_done, self.terminated,
-                     self.truncated)
-        self.rng_state[e] = case.rng_state
+                     k.robots, k.humans, k.decision, k.episode)
+        self.humans.rng_state[e] = case.rng_state
         for key, buf in self.obs.items():
             if key != "global":
                 buf[e] = 0.0
-        P = self.params
-        write_frame(e, self.rpos, self.rvel, self.rtheta, self.rgoal, self.rrad, self.rvpref,
-                    self.reached, self.hpos, self.hvel, self.hrad, P[P_FOV_HALF], P[P_RANGE],
-                    P[P_FULL] > 0.0, self.obs["self"], self.obs["self_mask"], self.obs["humans"],
-                    self.obs["humans_mask"], self.obs["robots"], self.obs["robots_mask"],
-                    self.obs["global"])
+        P, r, h, o = self.params, self.robots, self.humans, Observations(*k.observations)
+        write_frame(e, r.pos, r.vel, r.theta, r.goal, r.radius, r.v_pref, r.reached, h.pos, h.vel,
+                    h.radius, P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0.0, o.self_, o.self_mask,
+                    o.humans, o.humans_mask, o.robots, o.robots_mask, o.global_)
         if self.record:
-            self.trace_robots[e] = 0.0
-            self.trace_humans[e] = 0.0
-            self.trace_robots[e, 0, :, :2] = self.rpos[e]
-            self.trace_robots[e, 0, :, 4] = self.rtheta[e]
-            self.trace_humans[e, 0, :, :2] = self.hpos[e]
+            self.trace.robots[e] = 0.0
+            self.trace.humans[e] = 0.0
+            self.trace.robots[e, 0, :, :2] = self.robots.pos[e]
+            self.trace.robots[e, 0, :, 4] = self.robots.theta[e]
+            self.trace.humans[e, 0, :, :2] = self.humans.pos[e]
 
     # ------------------------------------------------------------------ step
     def step(self, actions: np.ndarray, live: np.ndarray | None = None) -> None:
@@ -398,35 +536,28 @@ class BatchedWorld:
             raise ValueError(f"actions have shape {actions.shape}; expected {want} "
                              f"(envs, robots, {self.action_dim} for action_mode={self.cfg.action_mode!r})")
         if live is None:
-            live = ~(self.terminated | self.truncated)
+            live = ~(self.decision.terminated | self.decision.truncated)
         check_finite_actions(actions)
-        o = self.obs
-        _step_kernel(self.params, actions, live,
-                     self.rpos, self.rvel, self.rtheta, self.rgoal, self.rrad, self.rvpref,
-                     self.reached, self.racc, self.hpos, self.hvel, self.hgoal, self.hrad,
-                     self.h_orca_r, self.h_vmax, self.rng_state, self._pref, self._tmp_pos,
-                     self._tmp_vel, *self._scratch,
-                     self.rewards, self.reached_now, self.collision, self.min_human_distance,
-                     self.discomfort_steps, self.discomfort_distance_sum, self.path_length, self.jerk_sum, self.reach_step,
-                     self.t, self.terminated, self.truncated, self.steps_done,
-                     o["self"], o["self_mask"], o["humans"], o["humans_mask"], o["robots"],
-                     o["robots_mask"], o["global"], self.trace_robots, self.trace_humans, self.record)
-        np.minimum(self.episode_min_human_distance, self.min_human_distance,
-                   out=self.episode_min_human_distance)
+        _step_kernel(self.params, actions, live, self._kernel_state, self.record)
+        np.minimum(self.episode.min_human_distance, self.decision.min_human_distance,
+                   out=self.episode.min_human_distance)
 
     # ------------------------------------------------------------- accessors
     def goal_distances(self) -> np.ndarray:
         """[E, N]: each robot's centre distance to its goal now."""
-        return np.hypot(self.rgoal[..., 0] - self.rpos[..., 0], self.rgoal[..., 1] - self.rpos[..., 1])
+        gap = self.robots.goal - self.robots.pos
+        return np.hypot(gap[..., 0], gap[..., 1])
 
     def robot_states(self, e: int = 0) -> np.ndarray:
         """[N, 9]: px, py, vx, vy, radius, gx, gy, v_pref, theta."""
-        return np.concatenate([self.rpos[e], self.rvel[e], self.rrad[e][:, None], self.rgoal[e],
-                               self.rvpref[e][:, None], self.rtheta[e][:, None]], axis=1)
+        r = self.robots
+        return np.concatenate([r.pos[e], r.vel[e], r.radius[e][:, None], r.goal[e],
+                               r.v_pref[e][:, None], r.theta[e][:, None]], axis=1)
 
     def human_states(self, e: int = 0) -> np.ndarray:
         """[M, 5]: px, py, vx, vy, radius."""
-        return np.concatenate([self.hpos[e], self.hvel[e], self.hrad[e][:, None]], axis=1)
+        h = self.humans
+        return np.concatenate([h.pos[e], h.vel[e], h.radius[e][:, None]], axis=1)
 
 
 def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray, np.ndarray]:
@@ -443,12 +574,12 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
     world = BatchedWorld(cfg, E)
     for e, s in enumerate(seeds):
         world.reset_env(e, int(s))
-    starts = world.rpos.copy()
+    starts = world.robots.pos.copy()
     local = [k for k in world.obs if k != "global"]
     returns = np.zeros((E, N))
     world.closest_goal_distance = world.goal_distances()
     while True:
-        live = ~(world.terminated | world.truncated)
+        live = ~(world.decision.terminated | world.decision.truncated)
         if not live.any():
             return world, returns, starts
         rows = np.repeat(live, N)  # only the robots of episodes still running are asked
@@ -456,5 +587,5 @@ def play_batch(cfg: EnvConfig, seeds, predict) -> tuple[BatchedWorld, np.ndarray
         actions = np.zeros((E * N, world.action_dim))
         actions[rows] = np.asarray(predict(obs), dtype=np.float64).reshape(-1, world.action_dim)
         world.step(actions.reshape(E, N, world.action_dim), live)
-        returns[live] += world.rewards[live]
+        returns[live] += world.decision.rewards[live]
         np.minimum(world.closest_goal_distance, world.goal_distances(), out=world.closest_goal_distance)

@@ -58,29 +58,30 @@ def collision_records(method: str, checkpoint: str | None, env_cfg: EnvConfig, s
                 info = infos[a]
                 if not (info["collision_human"] or info["collision_robot"]):
                     continue
-                rp, th, rv = w.rpos[0, i], float(w.rtheta[0, i]), w.rvel[0, i]
-                rec: dict[str, Any] = {"seed": int(seed), "robot": i, "time_s": float(w.t[0]) * cfg.time_step,
+                rp, th, rv = w.robots.pos[0, i], float(w.robots.theta[0, i]), w.robots.vel[0, i]
+                rec: dict[str, Any] = {"seed": int(seed), "robot": i,
+                                       "time_s": float(w.episode.t[0]) * cfg.time_step,
                                        "decision": decision, "robot_speed": float(np.hypot(*rv)),
                                        "center_distance": float(np.hypot(*rp)),
-                                       "goal_distance": float(np.hypot(*(w.rgoal[0, i] - rp)))}
+                                       "goal_distance": float(np.hypot(*(w.robots.goal[0, i] - rp)))}
                 if info["collision_human"]:
-                    d = np.hypot(*(w.hpos[0] - rp).T) - w.hrad[0] - w.rrad[0, i]
+                    d = np.hypot(*(w.humans.pos[0] - rp).T) - w.humans.radius[0] - w.robots.radius[0, i]
                     j = int(np.argmin(d))
-                    dx, dy = w.hpos[0, j] - rp
+                    dx, dy = w.humans.pos[0, j] - rp
                     now, history = before[a]
-                    hv = w.hvel[0, j]
+                    hv = w.humans.vel[0, j]
                     closing = -float(np.dot(hv - rv, (dx, dy)) / max(math.hypot(dx, dy), 1e-9))
                     rec.update(kind="human", other=j, bearing_deg=_bearing_deg(dx, dy, th),
                                seen_now=bool(now[j]), seen_in_history=bool(history[j]),
                                seen_ever=bool(seen_ever[i, j]), human_speed=float(np.hypot(*hv)),
                                human_closing_speed=closing)
                 else:
-                    d = np.hypot(*(w.rpos[0] - rp).T) - w.rrad[0] - w.rrad[0, i]
+                    d = np.hypot(*(w.robots.pos[0] - rp).T) - w.robots.radius[0] - w.robots.radius[0, i]
                     d[i] = np.inf
                     j = int(np.argmin(d))
-                    dx, dy = w.rpos[0, j] - rp
+                    dx, dy = w.robots.pos[0, j] - rp
                     rec.update(kind="robot", other=j, bearing_deg=_bearing_deg(dx, dy, th),
-                               other_parked=bool(w.reached[0, j]))
+                               other_parked=bool(w.robots.reached[0, j]))
                 records.append(rec)
     return records
 

@@ -90,7 +90,7 @@ def episode_row(w, e: int, cfg: EnvConfig, seed: int, t_min: np.ndarray, outcome
                 method: str, config: str) -> dict[str, Any]:
     """The row of finished episode ``e`` of world ``w`` (columns: module docstring)."""
     dt = cfg.time_step
-    steps = int(w.t[e])
+    steps = int(w.episode.t[e])
     time = steps * dt
     row: dict[str, Any] = {
         "method": method,
@@ -103,19 +103,19 @@ def episode_row(w, e: int, cfg: EnvConfig, seed: int, t_min: np.ndarray, outcome
         "nav_time": time if outcome == "success" else math.nan,
     }
     for i in range(cfg.num_robots):
-        flags = int(w.collision[e, i])
-        reach = int(w.reach_step[e, i])
-        mind = float(w.episode_min_human_distance[e, i])
-        row[robot_column("reached", i)] = bool(w.reached[e, i])
+        flags = int(w.episode.collision[e, i])
+        reach = int(w.episode.reach_step[e, i])
+        mind = float(w.episode.min_human_distance[e, i])
+        row[robot_column("reached", i)] = bool(w.robots.reached[e, i])
         row[robot_column("collision", i)] = ("human" if flags & COLL_HUMAN else
                                              "robot" if flags & COLL_ROBOT else "")
-        row[robot_column("path_length", i)] = float(w.path_length[e, i])
+        row[robot_column("path_length", i)] = float(w.episode.path_length[e, i])
         row[robot_column("reach_time", i)] = reach * dt if reach >= 0 else math.nan
         row[robot_column("t_min", i)] = float(t_min[i])
         row[robot_column("min_human_dist", i)] = mind if math.isfinite(mind) else math.nan
-        row[robot_column("discomfort_steps", i)] = int(w.discomfort_steps[e, i])
-        row[robot_column("discomfort_dist_sum", i)] = float(w.discomfort_distance_sum[e, i])
-        row[robot_column("jerk", i)] = float(w.jerk_sum[e, i]) / steps if steps else 0.0
+        row[robot_column("discomfort_steps", i)] = int(w.episode.discomfort_steps[e, i])
+        row[robot_column("discomfort_dist_sum", i)] = float(w.episode.discomfort_distance_sum[e, i])
+        row[robot_column("jerk", i)] = float(w.episode.jerk_sum[e, i]) / steps if steps else 0.0
     return row
 
 
@@ -132,8 +132,10 @@ def run_batch(policy: Policy, cfg: EnvConfig, seeds: Sequence[int], method: str,
     policy.check_env(cfg)
     policy.reset(cfg)
     w, _, starts = play_batch(cfg, seeds, policy.act_batch)
-    t_min = np.hypot(w.rgoal[..., 0] - starts[..., 0], w.rgoal[..., 1] - starts[..., 1]) / w.rvpref
-    return [episode_row(w, e, cfg, s, t_min[e], episode_outcome(w.collision[e], bool(w.reached[e].all())),
+    gap = w.robots.goal - starts
+    t_min = np.hypot(gap[..., 0], gap[..., 1]) / w.robots.v_pref
+    return [episode_row(w, e, cfg, s, t_min[e],
+                        episode_outcome(w.episode.collision[e], bool(w.robots.reached[e].all())),
                         method, config) for e, s in enumerate(seeds)]
 
 

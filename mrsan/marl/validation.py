@@ -36,17 +36,20 @@ def run_validation(predict: Predict, cfg: EnvConfig, seeds: np.ndarray) -> dict[
     A collapse into hovering shows as timeouts with a small ``closest_goal_distance``.
     """
     world, returns, _ = play_batch(cfg, seeds, predict)
-    outcomes = np.array([episode_outcome(world.collision[e], bool(world.reached[e].all()))
+    outcomes = np.array([episode_outcome(world.episode.collision[e], bool(world.robots.reached[e].all()))
                          for e in range(len(seeds))])
     success = outcomes == "success"
     rate = lambda o: float((outcomes == o).mean())  # noqa: E731
-    final = np.where(world.reached, 0.0, world.goal_distances())
-    navigating = np.where(world.reach_step >= 0, world.reach_step, world.t[:, None])
+    final = np.where(world.robots.reached, 0.0, world.goal_distances())
+    ep = world.episode
+    navigating = np.where(ep.reach_step >= 0, ep.reach_step, ep.t[:, None])
     return {"success_rate": rate("success"), "collision_human_rate": rate("collision_human"),
             "collision_robot_rate": rate("collision_robot"), "timeout_rate": rate("timeout"),
-            "robot_goal_rate": float(world.reached.mean()),
-            "closest_goal_distance": float(np.where(world.reached, 0.0, world.closest_goal_distance).mean()),
+            "robot_goal_rate": float(world.robots.reached.mean()),
+            "closest_goal_distance": float(np.where(world.robots.reached, 0.0,
+                                                     world.closest_goal_distance).mean()),
             "final_goal_distance": float(final.mean()),
-            "discomfort_fraction": float(world.discomfort_steps.sum() / max(int(navigating.sum()), 1)),
+            "discomfort_fraction": float(world.episode.discomfort_steps.sum() / max(int(navigating.sum()), 1)),
             "mean_return": float(returns.mean()),
-            "mean_time_success": float((world.t[success] * cfg.time_step).mean()) if success.any() else float("nan")}
+            "mean_time_success": (float((world.episode.t[success] * cfg.time_step).mean())
+                                  if success.any() else float("nan"))}

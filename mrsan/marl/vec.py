@@ -175,18 +175,18 @@ class BatchedVecEnv(TeamVecEnv):
     def step_wait(self):
         w, N = self.world, self.num_robots
         w.step(self._actions.reshape(self.num_copies, N, -1).astype(np.float64))
-        done_copies = w.terminated | w.truncated
-        rewards = w.rewards.reshape(-1).astype(np.float32)
+        done_copies = w.decision.terminated | w.decision.truncated
+        rewards = w.decision.rewards.reshape(-1).astype(np.float32)
         dones = np.repeat(done_copies, N)
-        infos = [{"env_steps": int(w.steps_done[i // N])} for i in range(self.num_envs)]
+        infos = [{"env_steps": int(w.decision.steps_done[i // N])} for i in range(self.num_envs)]
         obs = self._obs()
         for k in np.flatnonzero(done_copies):
-            outcome = episode_outcome(w.collision[k], bool(w.reached[k].all()))
-            truncated = bool(w.truncated[k] and not w.terminated[k])
+            outcome = episode_outcome(w.episode.collision[k], bool(w.robots.reached[k].all()))
+            truncated = bool(w.decision.truncated[k] and not w.decision.terminated[k])
             for i in range(N):
                 info = infos[k * N + i]
                 info["outcome"] = outcome
-                info["collision"] = collision_kind(int(w.collision[k, i]))
+                info["collision"] = collision_kind(int(w.episode.collision[k, i]))
                 info["TimeLimit.truncated"] = truncated
                 info["terminal_observation"] = {key: v[k * N + i].copy() for key, v in obs.items()}
             w.reset_env(int(k), int(self._streams[k].integers(0, TRAIN_SEED_LIMIT)))
