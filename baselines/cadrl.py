@@ -422,6 +422,7 @@ class CADRLPolicy(Policy):
         self.cfg = cfg
         self.env_cfg = env_cfg
         self.trained_env = trained_env
+        self.training_env_steps: int | None = None  # set from the checkpoint by load_policy
         self.epsilon = 0.0
         self.rng = np.random.default_rng()
         self._actions: np.ndarray | None = None
@@ -576,6 +577,9 @@ def load_policy(checkpoint: str | Path | None, env_cfg: EnvConfig) -> CADRLPolic
         raise ValueError(f"CADRL checkpoint {str(checkpoint)!r} weights do not fit the network "
                          f"{list(cfg.mlp_dims)}: {str(err).splitlines()[0]}") from None
     policy.trained_env = trained_env
+    steps = data.get("env_steps")  # demonstration + RL episodes (baselines.cadrl_train)
+    if isinstance(steps, int) and steps > 0:
+        policy.training_env_steps = steps
     return policy
 
 

@@ -49,6 +49,23 @@ class EvalSection:
             raise ConfigError(f"workers={self.workers} is not allowed; must be >= 1")
 
 
+def machine_info() -> dict:
+    """The CPU and numeric libraries behind an evaluation. Episodes are bit-identical on the
+    same CPU model; another CPU (other SIMD kernels in torch, other libm) can change the
+    last bits of a value and with them a few of 500 episodes (README, Interpretations)."""
+    import numba  # here, not at the top: the CLI parses arguments before loading torch
+    import numpy
+    import torch
+
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"cpu": cpu, "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "torch": torch.__version__, "numpy": numpy.__version__, "numba": numba.__version__}
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", help="registry name (orca, orca-full, cadrl, cadrl-full, samarl-ppo, "
                    "samarl-srnn, samarl, or a registered one); default: the config's method")
@@ -115,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
         "command": shlex.join(sys.argv),
         "args": {k: v for k, v in vars(args).items() if not k.startswith("_")},
         "python": platform.python_version(),
+        "machine": machine_info(),
         "started_utc": started.isoformat(timespec="seconds"),
         "wall_time_s": round(wall, 3),
     }
