@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mrsan.env.config import TABLE1_SETTINGS
+
 
 def _parse_case(text: str, env_cfg) -> int:
     from mrsan.eval.suites import make_suite
@@ -100,7 +102,8 @@ def curve_rows(dirs: list[str]) -> list[str] | dict[str, list[str]]:
                 rows.setdefault(c["config"], []).append(f"{c['group']}={train}")
     if not rows:
         raise ValueError(f"no training curve yet in {', '.join(dirs)}")
-    return rows
+    order = list(TABLE1_SETTINGS)  # Table I's column order first, then any other config
+    return dict(sorted(rows.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else len(order), kv[0])))
 
 
 def _curves(args: argparse.Namespace) -> int:
