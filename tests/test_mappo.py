@@ -78,3 +78,24 @@ def test_separate_clipping_changes_the_update():
     b = _trained(MAPPO, 64, active_masks=True, separate_grad_clip=True, num_robots=2, num_humans=3,
                  max_grad_norm=0.01)
     assert any(not torch.equal(x, y) for x, y in zip(_params(a), _params(b)))
+
+
+def test_target_kl_stops_the_masked_update_where_sb3_stops():
+    a = _trained(PPO, target_kl=1e-4)
+    b = _trained(MAPPO, active_masks=True, num_robots=2, num_humans=3, target_kl=1e-4)
+    for x, y in zip(_params(a), _params(b)):
+        torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
+    assert 1 <= b.logger.name_to_value["train/epochs_done"] <= 2
+    assert b._n_updates == 2 * (128 // 64)  # still n_epochs per update: updates = _n_updates // n_epochs
+    c = _trained(MAPPO, active_masks=True, num_robots=2, num_humans=3)
+    assert any(not torch.equal(x, y) for x, y in zip(_params(b), _params(c)))
+
+
+def test_target_kl_must_be_positive():
+    import pytest
+
+    from mrsan.typed_config import ConfigError
+
+    with pytest.raises(ConfigError, match="target_kl=0.0 must be > 0"):
+        ppo_config({"target_kl": 0.0})
+    assert ppo_config({"target_kl": 0.01}).target_kl == 0.01 and PPOConfig().target_kl is None

@@ -109,6 +109,7 @@ class MAPPO(PPO):
             actor_params, critic_params = policy.actor_parameters(), policy.critic_parameters()
 
         pg_losses, value_losses, entropy_losses, clip_fractions, approx_kls, actives = [], [], [], [], [], []
+        first_update, epochs_done, stop = self._n_updates, 0, False
         for _epoch in range(self.n_epochs):
             for batch in self.rollout_buffer.get(self.batch_size):
                 values, log_prob, entropy = policy.evaluate_actions(batch.observations, batch.actions)
@@ -128,6 +129,12 @@ class MAPPO(PPO):
 
                 log_ratio = log_prob - batch.old_log_prob
                 ratio = th.exp(log_ratio)
+                if self.target_kl is not None and actor_weight > 0:  # SB3's early stop, before the step
+                    with th.no_grad():
+                        kl = float(_masked_mean((ratio - 1) - log_ratio, mask))
+                    if kl > 1.5 * self.target_kl:
+                        stop = True
+                        break
                 surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
                 policy_loss = -_masked_mean(surrogate, mask)
                 entropy_loss = -_masked_mean(entropy if entropy is not None else -log_prob, mask)
@@ -155,7 +162,12 @@ class MAPPO(PPO):
                 value_losses.append(float(value_loss.detach()))
                 entropy_losses.append(float(entropy_loss.detach()))
                 actives.append(float(mask.mean()))
-            self._n_updates += 1
+            epochs_done += 1
+            if stop:
+                break
+        # _n_updates counts epochs as in SB3, n_epochs per update even when the update stopped
+        # early, so that updates = _n_updates // n_epochs stays the count of updates
+        self._n_updates = first_update + self.n_epochs
 
         stats = {"approx_kl": float(np.mean(approx_kls)), "clip_fraction": float(np.mean(clip_fractions)),
                  "policy_gradient_loss": float(np.mean(pg_losses)), "value_loss": float(np.mean(value_losses)),
@@ -169,4 +181,5 @@ class MAPPO(PPO):
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/clip_range", clip_range)
         self.logger.record("train/actor_frozen", 1.0 - actor_weight)
+        self.logger.record("train/epochs_done", epochs_done)
         self.last_update = stats

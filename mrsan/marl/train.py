@@ -250,7 +250,8 @@ def _build_model(exp: Experiment, method: LearnedMethod, venv) -> tuple[VecNorma
                   ent_coef=pc.ent_coef, vf_coef=pc.vf_coef, max_grad_norm=pc.max_grad_norm,
                   normalize_advantage=pc.normalize_advantage, policy_kwargs=policy_kwargs(method),
                   seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
-                  separate_grad_clip=pc.separate_grad_clip, num_robots=exp.env.num_robots,
+                  separate_grad_clip=pc.separate_grad_clip, target_kl=pc.target_kl,
+                  num_robots=exp.env.num_robots,
                   critic_warmup_updates=warmup_updates, num_humans=exp.env.num_humans)
     return venv, model
 

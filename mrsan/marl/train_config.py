@@ -57,6 +57,9 @@ class PPOConfig:
     # env steps at the start during which only the critic trains (the actor is kept as it is;
     # for a run whose actor starts from another policy, train.init_actor_from)
     critic_warmup_env_steps: int = 0
+    # stop an update's epochs early once a mini-batch's approximate KL exceeds 1.5 × this
+    # (SB3's ``target_kl``); None: every epoch runs
+    target_kl: float | None = None
 
     def validate(self) -> None:
         if self.n_steps < 2:
@@ -67,6 +70,8 @@ class PPOConfig:
             raise ConfigError(f"n_epochs={self.n_epochs} must be >= 1")
         if self.critic_warmup_env_steps < 0:
             raise ConfigError(f"critic_warmup_env_steps={self.critic_warmup_env_steps} must be >= 0")
+        if self.target_kl is not None and not self.target_kl > 0:
+            raise ConfigError(f"target_kl={self.target_kl} must be > 0 (or null: no early stop)")
         if not self.learning_rate > 0:
             raise ConfigError(f"learning_rate={self.learning_rate} must be > 0")
 
@@ -120,7 +125,7 @@ class TrainConfig:
 #: Keys added after run folders were first written, with the value such a run used: a saved
 #: ``config.yaml`` without the key is read with it (so resuming or reading back old runs works).
 ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}, "train": {"init_actor_from": None},
-                                          "ppo": {"critic_warmup_env_steps": 0}}
+                                          "ppo": {"critic_warmup_env_steps": 0, "target_kl": None}}
 
 
 def with_added_keys(saved: dict[str, Any]) -> dict[str, Any]:
