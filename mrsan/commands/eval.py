@@ -66,6 +66,7 @@ def machine_info() -> dict:
     return {"cpu": cpu, "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
             "torch": torch.__version__, "numpy": numpy.__version__, "numba": numba.__version__}
 
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", help="registry name (orca, orca-full, cadrl, cadrl-full, samarl-ppo, "
                    "samarl-srnn, samarl, or a registered one); default: the config's method")

@@ -129,12 +129,11 @@ class MAPPO(PPO):
 
                 log_ratio = log_prob - batch.old_log_prob
                 ratio = th.exp(log_ratio)
-                if self.target_kl is not None and actor_weight > 0:  # SB3's early stop, before the step
-                    with th.no_grad():
-                        kl = float(_masked_mean((ratio - 1) - log_ratio, mask))
-                    if kl > 1.5 * self.target_kl:
-                        stop = True
-                        break
+                with th.no_grad():
+                    approx_kl = float(_masked_mean((ratio - 1) - log_ratio, mask))
+                if self.target_kl is not None and actor_weight > 0 and approx_kl > 1.5 * self.target_kl:
+                    stop = True  # SB3's early stop, before the step
+                    break
                 surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
                 policy_loss = -_masked_mean(surrogate, mask)
                 entropy_loss = -_masked_mean(entropy if entropy is not None else -log_prob, mask)
@@ -155,8 +154,8 @@ class MAPPO(PPO):
                     th.nn.utils.clip_grad_norm_(policy.parameters(), self.max_grad_norm)
                 policy.optimizer.step()
 
+                approx_kls.append(approx_kl)
                 with th.no_grad():
-                    approx_kls.append(float(_masked_mean((ratio - 1) - log_ratio, mask)))
                     clip_fractions.append(float(_masked_mean((th.abs(ratio - 1) > clip_range).float(), mask)))
                 pg_losses.append(float(policy_loss.detach()))
                 value_losses.append(float(value_loss.detach()))
