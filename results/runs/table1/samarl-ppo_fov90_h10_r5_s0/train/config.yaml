@@ -62,6 +62,7 @@ ppo:
   normalize_advantage: true
   semi_mdp_discount: true
   critic_warmup_env_steps: 50000
+  target_kl: null
 train:
   env_steps: 500000
   num_copies: 16
