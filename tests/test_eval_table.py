@@ -9,14 +9,14 @@ import pytest
 from mrsan.eval.table import build_table, table_csv, table_latex, table_markdown, write_table
 
 
-def fake_eval(folder, method, config, sr, sc, learned=False, budget=None, seed=None):
+def fake_eval(folder, method, config, sr, sc, learned=False, budget=None, seed=None, checkpoint="ck.zip"):
     folder.mkdir(parents=True)
     metric = {"value": sr, "ci_low": sr - 0.02, "ci_high": sr + 0.02, "unit": "fraction", "over": "episodes"}
     summary = {"episodes": 500, "num_robots": 3, "outcomes": {"success": int(500 * sr)},
                "metrics": {"success_rate": metric, "collision_human_rate": metric, "nav_time":
                            {"value": 12.0, "ci_low": 11.0, "ci_high": 13.0, "unit": "s", "over": "x"}},
                "social_score": {"label": "F_SC (reconstruction)", "value": sc, "ci_low": sc - 1, "ci_high": sc + 1}}
-    run = {"method": method, "config": config, "checkpoint": "ck.zip" if learned else None,
+    run = {"method": method, "config": config, "checkpoint": checkpoint if learned else None,
            "training_budget": budget}
     if seed is not None:
         run["training_seed"] = seed
@@ -29,7 +29,9 @@ def test_missing_methods_say_not_trained_yet(tmp_path):
     dirs = [fake_eval(tmp_path / "a", "orca", "fov90_h10_r3", 0.032, -40.5),
             fake_eval(tmp_path / "b", "orca-full", "fov90_h10_r3", 0.30, 12.25),
             fake_eval(tmp_path / "c", "samarl", "fov360_h10_r5", 0.90, 80.0, learned=True,
-                      budget={"env_steps": 10_000_000})]
+                      budget={"env_steps": 10_000_000}, checkpoint=str(tmp_path / "ck.zip"))]
+    (tmp_path / "ck.zip").write_bytes(b"")  # the policy; its metadata records the training wall time
+    (tmp_path / "ck.json").write_text(json.dumps({"wall_s": 5400.0}))
     t = build_table(dirs)
     md = table_markdown(t)
     # ours beside the paper's
@@ -40,8 +42,8 @@ def test_missing_methods_say_not_trained_yet(tmp_path):
         assert row.count("not trained yet") == 6
     samarl = next(line for line in md.splitlines() if line.startswith("| SAMARL |"))
     assert "90.0 / 95" in samarl and "80.0 / 91" in samarl and "not trained yet / 93" in samarl
-    assert "SAMARL: fov360_h10_r5: 1e+07 env steps" in md
-    assert "Training budget, CADRL: not trained yet" in md
+    assert "they took): fov360_h10_r5: 1e+07 env steps in 90 min." in md
+    assert "Training budget, CADRL (env steps" in md and "they took): not trained yet" in md
     rows = list(csv.DictReader(io.StringIO(table_csv(t))))
     by = {(r["method"], r["config"]): r for r in rows}
     assert by[("cadrl", "fov90_h10_r5")]["status"] == "not trained yet"

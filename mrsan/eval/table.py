@@ -202,17 +202,38 @@ def _f(x: float | None, digits: int = 1) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
 
 
-def _warm_start(checkpoint: str | None) -> str | None:
-    """'<the source's team> (<its env steps>)' for a policy whose actor started from another
-    (``train.init_actor_from``, recorded in the policy's metadata), else None."""
+def _policy_meta(checkpoint: str | None) -> dict[str, Any]:
+    """The metadata ``mrsan train`` writes beside a policy (``<policy>.json``), or {}."""
     if not checkpoint:
-        return None
+        return {}
     from mrsan.marl.checkpoint import resolve_checkpoint
 
     try:
         meta = json.loads(resolve_checkpoint(checkpoint).with_suffix(".json").read_text())
     except (OSError, ValueError):
-        return None
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def _training_minutes(checkpoint: str | None) -> float | None:
+    """Wall minutes the run trained until the evaluated policy (``wall_s`` in a learned
+    policy's metadata, or in a CADRL checkpoint)."""
+    if checkpoint and str(checkpoint).endswith(".pt"):
+        from baselines.cadrl import read_checkpoint
+
+        try:
+            wall = read_checkpoint(checkpoint).get("wall_s")
+        except ValueError:
+            return None
+    else:
+        wall = _policy_meta(checkpoint).get("wall_s")
+    return wall / 60.0 if isinstance(wall, (int, float)) and wall > 0 else None
+
+
+def _warm_start(checkpoint: str | None) -> str | None:
+    """'<the source's team> (<its env steps>)' for a policy whose actor started from another
+    (``train.init_actor_from``, recorded in the policy's metadata), else None."""
+    meta = _policy_meta(checkpoint)
     start = meta.get("init_actor_from")
     if not isinstance(start, dict):
         return None
@@ -237,6 +258,9 @@ def budget_text(table: Table, method: str) -> str:
 
             b = training_budget(e.run["checkpoint"])
         text = f"{b['env_steps']:.3g} env steps" if b else "unknown"
+        minutes = _training_minutes(e.run.get("checkpoint"))
+        if minutes is not None:
+            text += f" in {minutes:.0f} min"
         if b and b.get("best_of_env_steps"):
             text += f" (best validation point of {b['best_of_env_steps']:.3g})"
         start = _warm_start(e.run.get("checkpoint"))
@@ -260,7 +284,8 @@ def footnotes(table: Table) -> list[str]:
     ]
     for m in table.main_methods():
         if _learned(m):
-            notes.append(f"Training budget, {_label(m).rstrip('†')}: {budget_text(table, m)}.")
+            notes.append(f"Training budget, {_label(m).rstrip('†')} (env steps to the evaluated policy and the "
+                         f"wall time of one CPU core they took): {budget_text(table, m)}.")
     extra = [c for c in table.configs if c not in PAPER_CONFIGS]
     if extra and not table.only_present:
         notes.append("Configurations outside Table I (raw metrics only): " + ", ".join(extra) + ".")
