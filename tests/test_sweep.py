@@ -205,14 +205,32 @@ def test_a_curriculum_cell_waits_for_its_source_and_starts_from_its_evaluated_po
     assert (source / "done.json").stat().st_mtime < (target / "train" / "config.yaml").stat().st_mtime
 
 
-def test_a_curriculum_naming_an_unknown_or_chained_source_is_refused(tmp_path):
+def test_a_curriculum_naming_an_unknown_source_or_a_cycle_is_refused(tmp_path):
     grid = tiny_grid(tmp_path, methods=["samarl"], curriculum={"tiny": "elsewhere"})
     with pytest.raises(ConfigError, match="curriculum: source 'elsewhere' is not one of configs"):
         load_grid(grid)
-    raw = yaml.safe_load(grid.read_text()) | {"configs": ["a", "b", "c"], "curriculum": {"a": "b", "b": "c"}}
+    raw = yaml.safe_load(grid.read_text()) | {"configs": ["a", "b", "c"], "curriculum": {"a": "b", "b": "c", "c": "a"}}
     grid.write_text(yaml.safe_dump(raw))
-    with pytest.raises(ConfigError, match="chains are not supported"):
+    with pytest.raises(ConfigError, match="curriculum: a -> b -> c -> a is a cycle"):
         load_grid(grid)
+    for budgets, message in (({"nope": 10}, "budgets: configuration 'nope' is not one of configs"),
+                             ({"a": 0}, "budgets: a=0 must be an integer >= 1")):
+        grid.write_text(yaml.safe_dump(raw | {"curriculum": {}, "budgets": budgets}))
+        with pytest.raises(ConfigError, match=message):
+            load_grid(grid)
+
+
+def test_a_curriculum_chain_runs_source_by_source_with_each_configuration_its_own_budget(tmp_path):
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0, 1], configs=["c", "b", "a"],
+                     curriculum={"c": "b", "b": "a"}, env_steps=300, budgets={"a": 100})
+    for config in ("a", "b", "c"):
+        exp = dict(TINY, name=f"samarl_{config}", method="samarl", model={"extractor": "mlp"})
+        (tmp_path / "configs" / f"samarl_{config}.yaml").write_text(yaml.safe_dump(exp))
+    cells = expand(load_grid(grid), grid)
+    assert [c.name for c in cells] == ["samarl_a_s0", "samarl_b_s0", "samarl_c_s0",
+                                       "samarl_a_s1", "samarl_b_s1", "samarl_c_s1"]
+    assert [c.init_from for c in cells[:3]] == [None, "samarl_a_s0", "samarl_b_s0"]
+    assert [c.env_steps for c in cells[:3]] == [100, 300, 300]
 
 
 def test_pop_ready_holds_a_curriculum_cell_only_while_its_source_may_still_finish(tmp_path):

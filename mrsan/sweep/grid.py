@@ -7,6 +7,7 @@ A grid file names::
     configs: [fov90_h10_r3]           #   ("-" in a method name becomes "_")
     seeds: [0, 1, 2]
     env_steps: 500000                 # training budget of every cell
+    budgets: {fov360_h5_r1: 100000}   # optional: the budget of these configurations' cells instead
     eval_episodes: 500                # test-suite cases of each cell's evaluation
     set: {ppo.n_epochs: 5}            # SECTION.KEY: value for every cell
     grid: {ppo.minibatches: [4, 8]}   # SECTION.KEY: [values]: one cell per combination
@@ -17,7 +18,8 @@ A grid file names::
     curriculum: {fov90_h10_r5: fov90_h10_r3}   # optional: these configurations' cells start their actor
                                       #   (train.init_actor_from) from the evaluated policy of the cell of the
                                       #   same method, seed and variant on the source configuration, which
-                                      #   runs first; curriculum_set: {SECTION.KEY: value} applies to them only
+                                      #   runs first (a source may start from another: a chain, never a
+                                      #   cycle); curriculum_set: {SECTION.KEY: value} applies to them only
 
 Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
 folder ``<sweep>/<cell name>/``; :func:`expand` lists the cells (the first seed of every
@@ -47,6 +49,7 @@ class GridFile:
     configs: tuple[str, ...]
     seeds: tuple[int, ...] = (0,)
     env_steps: int | None = None          # None: the experiment file's own budget
+    budgets: dict[str, int] = field(default_factory=dict)  # configuration -> its cells' budget
     eval_episodes: int = 500
     config_dir: str = "configs"           # relative to the grid file's repository (or absolute)
     set: dict[str, Any] = field(default_factory=dict)
@@ -116,16 +119,34 @@ def load_grid(path: str | Path) -> GridFile:
         for what, config in (("configuration", target), ("source", source)):
             if config not in grid.configs:
                 raise ConfigError(f"{path}: curriculum: {what} {config!r} is not one of configs {list(grid.configs)}")
-        if source in grid.curriculum:
-            raise ConfigError(f"{path}: curriculum: source {source!r} starts from {grid.curriculum[source]!r} "
-                              "itself; chains are not supported")
     for key in grid.curriculum_set:
         _split_key(key, f"{path}: curriculum_set")
+    curriculum_depth(grid.curriculum, str(path))  # refuses a cycle
     if grid.env_steps is not None and grid.env_steps < 1:
         raise ConfigError(f"{path}: env_steps={grid.env_steps} must be >= 1")
+    for config, steps in grid.budgets.items():
+        if config not in grid.configs:
+            raise ConfigError(f"{path}: budgets: configuration {config!r} is not one of configs {list(grid.configs)}")
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ConfigError(f"{path}: budgets: {config}={steps!r} must be an integer >= 1")
     if grid.eval_episodes < 1:
         raise ConfigError(f"{path}: eval_episodes={grid.eval_episodes} must be >= 1")
     return grid
+
+
+def curriculum_depth(curriculum: dict[str, str], where: str = "grid") -> dict[str, int]:
+    """How many sources each configuration's cells start after (0: from scratch); a one-line
+    ConfigError for a cycle (a configuration that, source by source, starts from itself)."""
+    depth: dict[str, int] = {}
+    for config in curriculum:
+        chain = [config]
+        while chain[-1] in curriculum:
+            nxt = curriculum[chain[-1]]
+            if nxt in chain:
+                raise ConfigError(f"{where}: curriculum: {' -> '.join(chain + [nxt])} is a cycle")
+            chain.append(nxt)
+        depth[config] = len(chain) - 1
+    return depth
 
 
 def grid_root(grid_path: str | Path) -> Path:
@@ -154,7 +175,8 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
     variants = [dict(zip(keys, combo)) for combo in itertools.product(*(grid.grid[k] for k in keys))]
     cells = []
     # curriculum sources before the configurations that start from them (otherwise the file's order)
-    configs = sorted(grid.configs, key=lambda c: c in grid.curriculum)
+    depth = curriculum_depth(grid.curriculum)
+    configs = sorted(grid.configs, key=lambda c: depth.get(c, 0))
     for seed in grid.seeds:
         for method, config, variant in itertools.product(grid.methods, configs, variants):
             experiment = folder / f"{method.replace('-', '_')}_{config}.yaml"
@@ -169,7 +191,7 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
             tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
             source = grid.curriculum.get(config) if method != "cadrl" else None
             cells.append(Cell(f"{method}_{config}{tag}_s{seed}", method, config, int(seed), variant,
-                              experiment, overrides, grid.env_steps, grid.eval_episodes, grid.policy,
+                              experiment, overrides, grid.budgets.get(config, grid.env_steps), grid.eval_episodes, grid.policy,
                               f"{method}_{source}{tag}_s{seed}" if source else None))
     return cells
 
