@@ -6,7 +6,7 @@
 # to results/checkpoints/ under the name `mrsan table1` reads (seed K > 0: suffix _s<K>).
 name: table1
 methods: [samarl, samarl-srnn, samarl-ppo]
-configs: [fov90_h10_r5, fov360_h10_r5, fov90_h10_r3]
+configs: [fov90_h10_r5, fov360_h10_r5, fov90_h10_r3, fov360_h5_r1]
 seeds: [0]
 # S3 of `mrsan bench learn` (90° 10&3) peaks at 2e5-5e5 env steps with these settings
 # (README, "Interpretations"); seed 0 continued to 1e6 scored 48.4 % on the test suite
@@ -20,8 +20,13 @@ policy: best
 # results/runs/table1_scratch/; SAMARL to 1e6, results/runs/samarl_fov90_h10_r5_s0_1e6),
 # while the 90° 10&3 policy unchanged scores 47.2 % there. So each 90° 10&5 cell starts its actor from the
 # evaluated policy of the same method and seed on 90° 10&3 (run first), then trains its
-# own budget (README, "Interpretations": curriculum).
-curriculum: {fov90_h10_r5: fov90_h10_r3}
+# own budget. On 90° 10&3 itself, from scratch, whether a run ever leaves the early orbit
+# around the goals is a coin flip (SAMARL: 3 of 4 runs on two machines; SAMARL-PPO: 0 of 1),
+# and a run that does not stays near 0 %. So each 90° 10&3 cell starts its actor from the
+# same method and seed on fov360_h5_r1 (`mrsan bench learn`'s S1: one robot, 5 humans,
+# 360°, 1e5 env steps), which leaves the orbit at once (README, "Interpretations": curriculum).
+curriculum: {fov90_h10_r3: fov360_h5_r1, fov90_h10_r5: fov90_h10_r3}
+budgets: {fov360_h5_r1: 100000}
 # Their critic (new: the joint state grows with the team) trains alone for the first 5e4 env
 # steps. `mrsan bench learn` S4 from the shipped 90° 10&3 policy, 2.5e5 env steps, seed 0, on
 # the test suite: with this warm-up 53.6 % (best validation point) / 50.8 % (final), without
