@@ -245,3 +245,17 @@ def test_pop_ready_holds_a_curriculum_cell_only_while_its_source_may_still_finis
     assert pop_ready(pending, tmp_path, running=set()) is source  # the source goes first
     assert pop_ready(pending, tmp_path, running={"src"}) is None  # held while the source runs
     assert pop_ready(pending, tmp_path, running=set()) is target  # source gone (failed): it runs and says so
+
+
+def test_curves_of_a_sweep_leave_out_cells_still_training(tmp_path):
+    from mrsan.commands.plot import curve_rows
+
+    cells = {f"samarl_tiny_s{k}": {"method": "samarl", "config": "tiny", "seed": k, "group": "samarl"} for k in (0, 1)}
+    (tmp_path / "sweep.json").write_text(json.dumps({"name": "tiny", "cells": cells}))
+    for name in cells:
+        (tmp_path / name / "train").mkdir(parents=True)
+        (tmp_path / name / "train" / "curve.csv").write_text("env_steps,success_rate\n0,0.0\n100,0.5\n")
+    (tmp_path / "samarl_tiny_s0" / "done.json").write_text(json.dumps({"name": "samarl_tiny_s0"}))
+    (tmp_path / "samarl_tiny_s0" / "eval").mkdir()
+    (tmp_path / "samarl_tiny_s0" / "eval" / "summary.json").write_text("{}")
+    assert curve_rows([str(tmp_path)]) == {"tiny": [f"samarl={tmp_path / 'samarl_tiny_s0' / 'train'}"]}

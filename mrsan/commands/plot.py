@@ -8,7 +8,7 @@
 
 * ``mrsan plot curves RUN_DIR... --out curves.png``: validation success rate and return
   against env steps (paper Fig. 3), mean ± 95 % CI across seeds. A sweep folder gives one
-  row per configuration with one band per method.
+  row per configuration with one band per method (its finished cells only).
 
 Adding a kind: write ``_add_<kind>(sub)`` that creates its parser with
 ``set_defaults(_plot=<function taking args>)`` and call it in :func:`add_arguments`.
@@ -86,7 +86,8 @@ def _add_trajectories(sub) -> None:
 
 def curve_rows(dirs: list[str]) -> list[str] | dict[str, list[str]]:
     """Run folders as given, or — when a sweep folder is among them — one row per configuration,
-    each sweep cell's training run in the group of its method (and variant)."""
+    each finished sweep cell's training run in the group of its method (and variant). A cell
+    still training is left out: averaged with finished seeds it would cut their band short."""
     from mrsan.sweep.run import is_sweep, sweep_cells
 
     if not any(is_sweep(d) for d in dirs):
@@ -97,6 +98,8 @@ def curve_rows(dirs: list[str]) -> list[str] | dict[str, list[str]]:
             rows.setdefault("other runs", []).append(d)
             continue
         for c in sweep_cells(d):
+            if not c["done"]:
+                continue
             train = Path(c["folder"]) / "train"
             if (train / "curve.csv").is_file() and len((train / "curve.csv").read_text().splitlines()) > 1:
                 rows.setdefault(c["config"], []).append(f"{c['group']}={train}")

@@ -78,14 +78,18 @@ def curves_figure(run_dirs: list[str | Path] | dict[str, list[str | Path]], out:
     """
     rows = run_dirs if isinstance(run_dirs, dict) else {"": run_dirs}
     fig, axes = plt.subplots(len(rows), 3, figsize=(14, 3.8 * len(rows)), squeeze=False)
-    for (title, dirs), row_axes in zip(rows.items(), axes):
-        runs = [load_run(p) for p in dirs]
+    loaded = {title: [load_run(p) for p in dirs] for title, dirs in rows.items()}
+    # one colour per group in every row, in order of first appearance
+    names = list(dict.fromkeys(r.name for runs in loaded.values() for r in runs))
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colour = {n: cycle[i % len(cycle)] for i, n in enumerate(names)}
+    for (title, runs), row_axes in zip(loaded.items(), axes):
         for ax, metric, label in ((row_axes[0], "success_rate", "validation success rate"),
                                   (row_axes[1], "collision_rate", "validation collision rate"),
                                   (row_axes[2], "mean_return", "validation return per robot")):
             for name, g in group_curves(runs, metric).items():
                 seeds = f"{g['n']} seeds, 95% CI" if g["n"] > 1 else "1 seed"
-                line, = ax.plot(g["x"], g["mean"], label=f"{name} ({seeds})")
+                line, = ax.plot(g["x"], g["mean"], label=f"{name} ({seeds})", color=colour.get(name))
                 if g["n"] > 1:
                     ax.fill_between(g["x"], g["lo"], g["hi"], color=line.get_color(), alpha=0.2)
             ax.set_xlabel("environment steps")
