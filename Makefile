@@ -82,13 +82,22 @@ study-s1: install
 # 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, and the
 # agent-specific critic; two seeds each (about 45 min per run on one core).
 S3 := $(BIN)/mrsan bench learn --stages S3 --out
+FROM_S1 := --set train.init_actor_from=runs/bench_learn/default
+WARMUP := --set ppo.critic_warmup_env_steps=50000
 study-s3: install
 	$(S3) --seeds 2 --label default
 	$(S3) --seeds 2 --label disc-ascritic --set "model.critic_kwargs={local_net_arch: [128]}"
 	$(S3) --seeds 1 --label linear-mean $(LIN)
 	$(S3) --seeds 1 --label lr-linear --set ppo.lr_schedule=linear
 	$(S3) --seeds 1 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}"
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled
+	$(S3) --seeds 1 --label target-kl-0.01 --set ppo.target_kl=0.01
+	$(S3) --seeds 2 --label copies32 --set train.num_copies=32
+	# the S1 curriculum: S1 policies first (seed 0, not written to learn.json), then S3 from them
+	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --label default
+	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --method samarl-ppo --label default
+	$(S3) --seeds 2 --label curriculum-s1 $(FROM_S1)/samarl_S1_s0/best $(WARMUP)
+	$(S3) --seeds 2 --method samarl-ppo --label curriculum-s1 $(FROM_S1)/samarl-ppo_S1_s0/best $(WARMUP)
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
