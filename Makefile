@@ -34,11 +34,12 @@ figures: install
 	  --methods samarl-ppo,samarl-srnn,samarl --out results/figures/trajectories_learned_fov90_h10_r3_case1.png \
 	  --checkpoints samarl-ppo=$(CK)/samarl_ppo_fov90_h10_r3.zip,samarl-srnn=$(CK)/samarl_srnn_fov90_h10_r3.zip,samarl=$(CK)/samarl_fov90_h10_r3.zip
 
-# Why the shipped SAMARL fails on 90° 10&3: every collision of the 500 test cases.
+# Why SAMARL fails on 90° 10&3: every collision of the 500 test cases (the from-scratch policies
+# of seeds 0 and 1 that the README's analysis is about; the 90° 10&5 one is shipped).
 diagnose: install
-	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint results/runs/table1_v1/samarl_fov90_h10_r3_s0/train/final/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3.json
-	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3_s1.zip \
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint results/runs/samarl_fov90_h10_r3_s1/final/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_s1.json
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r5.zip \
 	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5.json
