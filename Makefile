@@ -93,7 +93,7 @@ study-s3: install
 	$(S3) --seeds 1 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}"
 	$(S3) --seeds 1 --label target-kl-0.01 --set ppo.target_kl=0.01
 	$(S3) --seeds 2 --label copies32 --set train.num_copies=32
-	# the S1 curriculum: S1 policies first (seed 0, not written to learn.json), then S3 from them
+# the S1 curriculum: S1 policies first (seed 0, not written to learn.json), then S3 from them
 	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --label default
 	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --method samarl-ppo --label default
 	$(S3) --seeds 2 --label curriculum-s1 $(FROM_S1)/samarl_S1_s0/best $(WARMUP)

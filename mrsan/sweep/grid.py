@@ -190,8 +190,9 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
                 overrides.setdefault(section, {})[name] = value
             tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
             source = grid.curriculum.get(config) if method != "cadrl" else None
+            budget = grid.budgets.get(config, grid.env_steps)
             cells.append(Cell(f"{method}_{config}{tag}_s{seed}", method, config, int(seed), variant,
-                              experiment, overrides, grid.budgets.get(config, grid.env_steps), grid.eval_episodes, grid.policy,
+                              experiment, overrides, budget, grid.eval_episodes, grid.policy,
                               f"{method}_{source}{tag}_s{seed}" if source else None))
     return cells
 
