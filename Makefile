@@ -98,7 +98,11 @@ study-s3: install
 	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --method samarl-ppo --label default
 	$(S3) --seeds 2 --label curriculum-s1 $(FROM_S1)/samarl_S1_s0/best $(WARMUP)
 	$(S3) --seeds 2 --method samarl-ppo --label curriculum-s1 $(FROM_S1)/samarl-ppo_S1_s0/best $(WARMUP)
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1
+# with the S1 curriculum: an agent-specific critic on arena-scaled positions; SAMARL with full view
+	$(S3) --seeds 2 --label curriculum-s1-critic-as-scaled $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
+	  --set "model.critic_kwargs={local_net_arch: [128], position_scale: 0.2}"
+	$(S3) --seeds 1 --label curriculum-s1-full-view $(FROM_S1)/samarl_S1_s0/best $(WARMUP) --set env.perception=full
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
