@@ -35,7 +35,8 @@ figures: install
 	  --checkpoints samarl-ppo=$(CK)/samarl_ppo_fov90_h10_r3.zip,samarl-srnn=$(CK)/samarl_srnn_fov90_h10_r3.zip,samarl=$(CK)/samarl_fov90_h10_r3.zip
 
 # Why SAMARL fails on 90° 10&3: every collision of the 500 test cases (the from-scratch policies
-# of seeds 0 and 1 that the README's analysis is about; the 90° 10&5 one is shipped).
+# of seeds 0 and 1 that the README's analysis is about; the 90° 10&5 one and the S1-curriculum
+# 90° 10&3 one are shipped).
 diagnose: install
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint results/runs/table1_v1/samarl_fov90_h10_r3_s0/train/final/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3.json
@@ -43,6 +44,8 @@ diagnose: install
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_s1.json
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r5.zip \
 	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5.json
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
+	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_curriculum.json
 
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
