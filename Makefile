@@ -30,8 +30,8 @@ CK := results/checkpoints
 figures: install
 	$(BIN)/mrsan plot curves results/runs/table1 --out results/figures/learning_curves_table1.png
 	$(BIN)/mrsan plot curves results/runs/table1_v1 --out results/figures/learning_curves_table1_v1.png
-	$(BIN)/mrsan plot trajectories --case test:1 --config configs/env/fov90_h10_r3.yaml \
-	  --methods samarl-ppo,samarl-srnn,samarl --out results/figures/trajectories_learned_fov90_h10_r3_case1.png \
+	$(BIN)/mrsan plot trajectories --case test:0 --config configs/env/fov90_h10_r3.yaml \
+	  --methods samarl-ppo,samarl-srnn,samarl --out results/figures/trajectories_learned_fov90_h10_r3_case0.png \
 	  --checkpoints samarl-ppo=$(CK)/samarl_ppo_fov90_h10_r3.zip,samarl-srnn=$(CK)/samarl_srnn_fov90_h10_r3.zip,samarl=$(CK)/samarl_fov90_h10_r3.zip
 
 # Why SAMARL fails on 90° 10&3: every collision of the 500 test cases (the from-scratch policies
