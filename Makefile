@@ -104,8 +104,10 @@ study-s3: install
 # with the S1 curriculum: an agent-specific critic on arena-scaled positions; SAMARL with full view
 	$(S3) --seeds 2 --label curriculum-s1-critic-as-scaled $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
 	  --set "model.critic_kwargs={local_net_arch: [128], position_scale: 0.2}"
-	$(S3) --seeds 1 --label curriculum-s1-full-view $(FROM_S1)/samarl_S1_s0/best $(WARMUP) --set env.perception=full
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view
+	$(S3) --seeds 2 --label curriculum-s1-full-view $(FROM_S1)/samarl_S1_s0/best $(WARMUP) --set env.perception=full
+	$(S3) --seeds 1 --label curriculum-full-view $(WARMUP) \
+	  --set train.init_actor_from=runs/bench_learn/curriculum-s1-full-view/samarl_S3_s0/best
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
