@@ -99,7 +99,7 @@ study-s3: install
 # the S1 curriculum: S1 policies first (seed 0, not written to learn.json), then S3 from them
 	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --label default
 	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --method samarl-ppo --label default
-	$(S3) --seeds 2 --label curriculum-s1 $(FROM_S1)/samarl_S1_s0/best $(WARMUP)
+	$(S3) --seeds 3 --label curriculum-s1 $(FROM_S1)/samarl_S1_s0/best $(WARMUP)
 	$(S3) --seeds 2 --method samarl-ppo --label curriculum-s1 $(FROM_S1)/samarl-ppo_S1_s0/best $(WARMUP)
 # with the S1 curriculum: an agent-specific critic on arena-scaled positions; SAMARL with full view
 	$(S3) --seeds 2 --label curriculum-s1-critic-as-scaled $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
