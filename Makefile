@@ -83,8 +83,10 @@ study-s1: install
 	$(L) --seeds 2 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}" $(LIN)
 	$(BIN)/mrsan bench learn --report
 
-# 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, and the
-# agent-specific critic; two seeds each (about 45 min per run on one core).
+# 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, critic
+# variants, the S1 curriculum and full view; 1-3 seeds per arm (25-45 min per run on one core).
+# The README's test-suite numbers evaluate each run's best point with `mrsan eval --checkpoint
+# runs/bench_learn/<label>/<run>/best` (full-view arms: results/runs/full_view_probe/fov90_h10_r3_full.yaml).
 S3 := $(BIN)/mrsan bench learn --stages S3 --out
 FROM_S1 := --set train.init_actor_from=runs/bench_learn/default
 WARMUP := --set ppo.critic_warmup_env_steps=50000
