@@ -62,3 +62,16 @@ def test_truncated_checkpoint_is_named_as_such(checkpoint, tmp_path):
     bad.write_bytes(data[: len(data) // 2])
     with pytest.raises(ValueError, match="corrupt or truncated checkpoint"):
         load_policy("samarl", str(bad), make_env_config(ENV))
+
+
+def test_an_episode_alone_matches_its_batched_row(checkpoint):
+    """`mrsan plot trajectories` plays one episode alone (2 robots: 2 rows per forward pass);
+    `mrsan eval` / `table1` play it in a batch of 50. Their rows must agree exactly."""
+    from mrsan.eval.runner import make_eval_env, run_episode
+
+    cfg = make_env_config(ENV)
+    seeds = list(range(2**31 - 60, 2**31 - 56))
+    batched = evaluate("samarl", checkpoint, cfg, seeds, workers=1, progress=False)
+    policy, env = load_policy("samarl", checkpoint, cfg), make_eval_env(cfg)
+    alone = pd.DataFrame([run_episode(policy, env, s, method="samarl") for s in seeds])
+    pd.testing.assert_frame_equal(alone[batched.columns], batched, check_dtype=False)

@@ -234,9 +234,29 @@ def test_actor_runs_without_global(actor_cls):
     np.testing.assert_array_equal(policy.predict_local({k: np_obs[k] for k in LOCAL_KEYS}), expected)
     single = policy.predict_local({k: np_obs[k][2] for k in LOCAL_KEYS})
     assert single.shape == (2,)
-    np.testing.assert_allclose(single, expected[2], rtol=1e-5, atol=1e-6)  # batch size changes float rounding
+    np.testing.assert_array_equal(single, expected[2])  # padded: no batch-size rounding
     with pytest.raises(KeyError):
         policy.actor_forward({k: local[k] for k in LOCAL_KEYS[:-1]})
+
+
+@pytest.mark.parametrize("actor_cls", ACTORS)
+def test_predict_local_is_batch_invariant(actor_cls):
+    """A row's action is bit-identical alone, in a few rows or in a large batch (CPU kernels
+    round differently for 1-3 rows; predict_local pads small batches), so an episode run
+    alone (a picture) and the same episode in a batched evaluation (the table) agree."""
+    policy = _model(actor_cls).policy
+    with torch.no_grad():  # move the action means off their near-zero init, where rounding hides
+        for p in policy.action_net.parameters():
+            p.mul_(100.0)
+    rng = np.random.default_rng(3)
+    sp = observation_space(N_ROBOTS, N_HUMANS, HISTORY, with_global=False)
+    obs = sample_observation(sp, rng, (96,))
+    full = policy.predict_local(obs)
+    for n in (1, 2, 3, 5, 8):
+        for start in (0, 41):
+            part = policy.predict_local({k: v[start:start + n] for k, v in obs.items()})
+            np.testing.assert_array_equal(part, full[start:start + n], err_msg=f"{n} rows at {start}")
+    np.testing.assert_array_equal(policy.predict_local({k: v[7] for k, v in obs.items()}), full[7])
 
 
 @pytest.mark.filterwarnings("ignore:The tensor attributes.*_flat_weights:UserWarning")  # nn.GRU under export

@@ -42,6 +42,11 @@ from mrsan.models.st_transformer import STTransformer
 
 #: Output-layer gain of the action head (paper §V-A; SB3's default with ortho_init).
 ACTION_NET_GAIN = 0.01
+# predict_local pads a batch to at least this many rows: CPU kernels round differently
+# for 1-3 rows (1-6e-7 in the action), so without it an episode's actions would depend on
+# how many robots/episodes share its forward pass; from 4 rows on every row's output is
+# bit-identical whatever the batch (tests/test_batch_invariance.py)
+MIN_PREDICT_ROWS = 8
 
 
 class DiscMean(nn.Module):
@@ -258,16 +263,20 @@ class MAPPOPolicy(ActorCriticPolicy):
     def predict_local(self, local_obs: Mapping[str, np.ndarray], deterministic: bool = True) -> np.ndarray:
         """Numpy in, numpy out, clipped to the action space like ``PPO.predict``.
 
-        Accepts one observation (the space's shapes) or a batch.
+        Accepts one observation (the space's shapes) or a batch. A row's action does not
+        depend on the rest of the batch, bit for bit (see :data:`MIN_PREDICT_ROWS`).
         """
         x = {k: np.asarray(local_obs[k], dtype=np.float32) for k in LOCAL_KEYS}
         single = x[LOCAL_KEYS[0]].ndim == len(self.observation_space[LOCAL_KEYS[0]].shape)
         if single:
             x = {k: v[None] for k, v in x.items()}
+        rows = x[LOCAL_KEYS[0]].shape[0]
+        if 0 < rows < MIN_PREDICT_ROWS:  # repeat the last row: batch-size-independent rounding
+            x = {k: np.concatenate([v, np.repeat(v[-1:], MIN_PREDICT_ROWS - rows, axis=0)]) for k, v in x.items()}
         self.set_training_mode(False)
         with torch.no_grad():
             act = self.actor_forward(x, deterministic=deterministic).cpu().numpy()
-        act = act.reshape((-1, *self.action_space.shape))
+        act = act[:rows].reshape((-1, *self.action_space.shape))
         if isinstance(self.action_space, spaces.Box):
             act = self.unscale_action(act) if self.squash_output else np.clip(act, self.action_space.low, self.action_space.high)
         return act[0] if single else act
