@@ -90,6 +90,7 @@ study-s1: install
 S3 := $(BIN)/mrsan bench learn --stages S3 --out
 FROM_S1 := --set train.init_actor_from=runs/bench_learn/default
 WARMUP := --set ppo.critic_warmup_env_steps=50000
+D64 := model.extractor_kwargs={d_model: 64, n_heads: 2}
 study-s3: install
 	$(S3) --seeds 2 --label default
 	$(S3) --seeds 2 --label disc-ascritic --set "model.critic_kwargs={local_net_arch: [128]}"
@@ -109,7 +110,15 @@ study-s3: install
 	$(S3) --seeds 2 --label curriculum-s1-full-view $(FROM_S1)/samarl_S1_s0/best $(WARMUP) --set env.perception=full
 	$(S3) --seeds 1 --label curriculum-full-view $(WARMUP) \
 	  --set train.init_actor_from=runs/bench_learn/curriculum-s1-full-view/samarl_S3_s0/best
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view
+# with the S1 curriculum, each from its own S1 policy: a wider transformer (d_model 64, 2 heads);
+# a 10-frame history (SPEC: 5; evidence for an env change, not a default)
+	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --label st-d64h2 --set "$(D64)"
+	$(S3) --seeds 1 --label curriculum-s1-d64h2 --set "$(D64)" $(WARMUP) \
+	  --set train.init_actor_from=runs/bench_learn/st-d64h2/samarl_S1_s0/best
+	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --label history10 --set env.history=10
+	$(S3) --seeds 1 --label curriculum-s1-history10 --set env.history=10 $(WARMUP) \
+	  --set train.init_actor_from=runs/bench_learn/history10/samarl_S1_s0/best
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
