@@ -363,3 +363,26 @@ def test_global_critic_with_the_agents_own_view_appends_local_features():
     moved = dict(obs, humans=obs["humans"] + 1.0)  # the agent's own view changes, global does not
     assert not torch.equal(agent(moved)[:, -32:], out[:, -32:])
     assert torch.equal(agent(moved)[:, :-32], out[:, :-32])
+
+
+def test_global_critic_can_read_the_agents_view_through_an_actor_extractor():
+    import pytest
+    import torch
+
+    from mrsan.env.observations import observation_space
+    from mrsan.models import STTransformer
+    from mrsan.models.mlp import GlobalMLPExtractor
+
+    space = observation_space(3, 4, 5, with_global=True)
+    plain = GlobalMLPExtractor(space)
+    agent = GlobalMLPExtractor(space, local_extractor="st_transformer", local_extractor_kwargs={"features_dim": 48})
+    assert isinstance(agent.local, STTransformer) and agent.features_dim == plain.features_dim + 48
+    obs = {k: torch.as_tensor(v.sample()[None]) for k, v in space.spaces.items()}
+    out = agent(obs)
+    moved = dict(obs, self=obs["self"] + 1.0)  # the agent's own view changes, global does not
+    assert not torch.equal(agent(moved)[:, -48:], out[:, -48:])
+    assert torch.equal(agent(moved)[:, :-48], out[:, :-48])
+    with pytest.raises(ValueError, match="not both"):
+        GlobalMLPExtractor(space, local_net_arch=(32,), local_extractor="mlp")
+    with pytest.raises(ValueError, match="unknown extractor 'transformer'"):
+        GlobalMLPExtractor(space, local_extractor="transformer")

@@ -83,6 +83,9 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
     :param local_net_arch: if given, hidden widths of an ``MLPExtractor`` over this robot's own
         egocentric (local) observation, whose features are appended: MAPPO's agent-specific
         global state (joint state + the agent's own view); None (default): ``global`` only
+    :param local_extractor: instead of that MLP, an actor extractor by config name
+        (``st_transformer``, ``srnn``, ``mlp``; its own parameters, never the actor's) over
+        the local observation, with ``local_extractor_kwargs``; exclusive with ``local_net_arch``
     """
 
     def __init__(
@@ -94,9 +97,18 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
         num_humans: int | None = None,
         position_scale: float = 1.0,
         local_net_arch: Sequence[int] | None = None,
+        local_extractor: str | None = None,
+        local_extractor_kwargs: dict | None = None,
     ):
         net_arch = tuple(int(w) for w in net_arch)
-        local = MLPExtractor(observation_space, local_net_arch) if local_net_arch else None
+        if local_extractor is not None and local_net_arch:
+            raise ValueError("critic_kwargs: give local_net_arch or local_extractor, not both")
+        if local_extractor is not None:
+            from mrsan.models import get_extractor_class
+
+            local = get_extractor_class(local_extractor)(observation_space, **dict(local_extractor_kwargs or {}))
+        else:
+            local = MLPExtractor(observation_space, local_net_arch) if local_net_arch else None
         super().__init__(observation_space, (net_arch[-1] if net_arch else 1) + (local.features_dim if local else 0))
         self.local = local
         g = observation_space[GLOBAL_KEY].shape[0]
