@@ -118,7 +118,10 @@ study-s3: install
 	$(BIN)/mrsan bench learn --stages S1 --seeds 1 --label history10 --set env.history=10
 	$(S3) --seeds 1 --label curriculum-s1-history10 --set env.history=10 $(WARMUP) \
 	  --set train.init_actor_from=runs/bench_learn/history10/samarl_S1_s0/best
-	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10
+# the joint-state critic plus its own ST-transformer over the robot's view (SAMARL-PPO's critic + global)
+	$(S3) --seeds 2 --label curriculum-s1-critic-st $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
+	  --set "model.critic_kwargs={local_extractor: st_transformer}"
+	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10,curriculum-s1-critic-st
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
