@@ -45,7 +45,7 @@ ACTION_NET_GAIN = 0.01
 # predict_local pads a batch to at least this many rows: CPU kernels round differently
 # for 1-3 rows (1-6e-7 in the action), so without it an episode's actions would depend on
 # how many robots/episodes share its forward pass; from 4 rows on every row's output is
-# bit-identical whatever the batch (tests/test_batch_invariance.py)
+# bit-identical whatever the batch (tests/test_policies.py::test_predict_local_is_batch_invariant)
 MIN_PREDICT_ROWS = 8
 
 
