@@ -44,3 +44,11 @@ def test_train_bench_rate_leaves_out_the_first_rollout_and_update(tmp_path):
     assert steady_env_steps_per_s(csv) == 2000 / 4
     csv.write_text("time/iterations,time/env_steps,time/time_elapsed\n1,1000,2\n2,2000,33\n")
     assert steady_env_steps_per_s(csv) is None
+
+
+def test_bench_out_refuses_a_folder_before_it_runs(tmp_path):
+    """`--out runs/` (a folder, easily mistaken for --runs) fails in one line at once, not after training."""
+    done = _mrsan(tmp_path, "bench", "learn", "--stages", "S1", "--env-steps", "10", "--out", str(tmp_path))
+    assert done.returncode == 2, done.stdout[-500:] + done.stderr[-1500:]
+    assert f"--out {tmp_path}: is a folder" in done.stderr and "Traceback" not in done.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing trained
