@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 demo clean-cache
+.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-360 demo clean-cache
 
 install: $(STAMP)
 
@@ -119,9 +119,19 @@ study-s3: install
 	$(S3) --seeds 1 --label curriculum-s1-history10 --set env.history=10 $(WARMUP) \
 	  --set train.init_actor_from=runs/bench_learn/history10/samarl_S1_s0/best
 # the joint-state critic plus its own ST-transformer over the robot's view (SAMARL-PPO's critic + global)
-	$(S3) --seeds 2 --label curriculum-s1-critic-st $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
+	$(S3) --seeds 3 --label curriculum-s1-critic-st $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
 	  --set "model.critic_kwargs={local_extractor: st_transformer}"
 	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10,curriculum-s1-critic-st
+
+# 360 deg 10&5 (Table I column 3): SAMARL with the critic-st critic, seed 1, against the grid
+# cell results/runs/table1/samarl_fov360_h10_r5_s1 (same settings and seed, default critic).
+# Resumable; ~2 h of one core. Evaluates the best validation point on the 500 test cases.
+STUDY360 := results/runs/study_360
+study-360: install
+	$(BIN)/mrsan train $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml --seed 1 --env-steps 500000 \
+	  --out $(STUDY360)/critic-st_s1 --no-progress
+	$(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
+	  --checkpoint $(STUDY360)/critic-st_s1/best --out $(STUDY360)/critic-st_s1_eval --no-progress
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
