@@ -259,3 +259,19 @@ def test_curves_of_a_sweep_leave_out_cells_still_training(tmp_path):
     (tmp_path / "samarl_tiny_s0" / "eval").mkdir()
     (tmp_path / "samarl_tiny_s0" / "eval" / "summary.json").write_text("{}")
     assert curve_rows([str(tmp_path)]) == {"tiny": [f"samarl={tmp_path / 'samarl_tiny_s0' / 'train'}"]}
+
+
+def test_methods_and_configs_run_only_that_part_of_the_grid_and_bad_names_say_what_is_allowed(tmp_path):
+    from mrsan.sweep.grid import narrow
+
+    path = tiny_grid(tmp_path)
+    grid = load_grid(path)
+    assert [c.name for c in expand(narrow(grid, methods=["samarl-ppo"], seeds=[1]), path)] == ["samarl-ppo_tiny_s1"]
+    assert narrow(grid, methods=["samarl-ppo", "samarl"]).methods == ("samarl", "samarl-ppo")  # the file's order
+    assert narrow(grid, configs=["tiny"]) == grid
+    with pytest.raises(ConfigError, match=r"--methods cadrl: cadrl not in the grid file's methods \(choose from samarl, samarl-ppo\)"):
+        narrow(grid, methods=["cadrl"])
+    done = subprocess.run([sys.executable, "-m", "mrsan.cli", "sweep", str(path), "--configs", "tiny,big",
+                           "--out", str(tmp_path / "s")], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "--configs tiny,big: big not in the grid file's configs" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "s").exists()

@@ -1,4 +1,5 @@
-"""``mrsan sweep GRID.yaml [--backend local|ray] [--address ADDR] [--max-parallel K]``: a grid of runs.
+"""``mrsan sweep GRID.yaml [--backend local|ray] [--address ADDR] [--max-parallel K] [--seeds S]
+[--methods M] [--configs C]``: a grid of runs (or the part of it that ``--methods``/``--configs`` name).
 
 Every cell of the grid file (methods × configurations × seeds × hyperparameter lists, see
 :mod:`mrsan.sweep.grid`) is one ``mrsan train`` run followed by its ``mrsan eval`` on the
@@ -21,6 +22,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="cells at once (default: local CPUs - 1; ray: the cluster's CPUs per cell)")
     p.add_argument("--retries", type=int, default=2, help="attempts after a failure or a dead worker (default 2)")
     p.add_argument("--seeds", default=None, help="comma-separated seeds, replacing the grid file's (e.g. 0,1,2)")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated methods: run only these of the grid file's (e.g. samarl-srnn,samarl-ppo)")
+    p.add_argument("--configs", default=None,
+                   help="comma-separated configurations: run only these of the grid file's")
     p.add_argument("--out", default=None, help="sweep folder (default runs/sweeps/<grid name>)")
 
 
@@ -36,6 +41,10 @@ def _seeds(text: str | None) -> list[int] | None:
     return seeds
 
 
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [n for n in text.replace(" ", ",").split(",") if n]
+
+
 def run(args: argparse.Namespace) -> int:
     from mrsan.sweep.run import run_sweep, sweep_folder
 
@@ -44,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     if args.retries < 0:
         raise ValueError(f"--retries {args.retries} must be >= 0")
     outcome = run_sweep(args.grid, out=args.out, backend=args.backend, address=args.address,
-                        max_parallel=args.max_parallel, retries=args.retries, seeds=_seeds(args.seeds))
+                        max_parallel=args.max_parallel, retries=args.retries, seeds=_seeds(args.seeds),
+                        methods=_names(args.methods), configs=_names(args.configs))
     failed = sorted(n for n, s in outcome.items() if s != "done")
     folder = sweep_folder(args.grid, args.out)
     print(f"sweep {folder}: {len(outcome) - len(failed)} of {len(outcome)} cells done"

@@ -134,6 +134,28 @@ def load_grid(path: str | Path) -> GridFile:
     return grid
 
 
+def narrow(grid: GridFile, *, seeds: list[int] | None = None, methods: list[str] | None = None,
+           configs: list[str] | None = None) -> GridFile:
+    """The grid with its seeds replaced, or its methods or configurations narrowed to a subset of
+    the file's (a name not in the file is a one-line ConfigError). A narrowed curriculum cell
+    still starts from its source cell, which must be done already or be in the subset."""
+    from dataclasses import replace
+
+    changes: dict[str, tuple] = {}
+    if seeds is not None:
+        changes["seeds"] = tuple(seeds)
+    for key, names in (("methods", methods), ("configs", configs)):
+        if names is None:
+            continue
+        allowed = getattr(grid, key)
+        unknown = [n for n in names if n not in allowed]
+        if unknown or not names:
+            raise ConfigError(f"--{key} {','.join(names)}: {', '.join(unknown) or 'none'} not in the grid file's "
+                              f"{key} (choose from {', '.join(allowed)})")
+        changes[key] = tuple(n for n in allowed if n in names)  # the file's order
+    return replace(grid, **changes)
+
+
 def curriculum_depth(curriculum: dict[str, str], where: str = "grid") -> dict[str, int]:
     """How many sources each configuration's cells start after (0: from scratch); a one-line
     ConfigError for a cycle (a configuration that, source by source, starts from itself)."""

@@ -17,7 +17,7 @@ from typing import Any
 
 from mrsan.run_info import provenance, write_json
 from mrsan.sweep.cell import env_steps_done, holder, is_done, prepare
-from mrsan.sweep.grid import Cell, expand, load_grid, ship_dir
+from mrsan.sweep.grid import Cell, expand, load_grid, narrow, ship_dir
 
 SWEEP_FILE = "sweep.json"
 
@@ -105,14 +105,12 @@ def sweep_folder(grid_path: str | Path, out: str | Path | None) -> Path:
 
 def run_sweep(grid_path: str | Path, *, out: str | Path | None = None, backend: str = "local",
               address: str | None = None, max_parallel: int | None = None, retries: int = 2,
-              seeds: list[int] | None = None, live: bool | None = None,
+              seeds: list[int] | None = None, methods: list[str] | None = None,
+              configs: list[str] | None = None, live: bool | None = None,
               ray_init: dict[str, Any] | None = None) -> dict[str, str]:
-    """Run (or resume) the sweep of ``grid_path``; returns cell name -> 'done' | 'failed'."""
-    grid = load_grid(grid_path)
-    if seeds is not None:
-        from dataclasses import replace
-
-        grid = replace(grid, seeds=tuple(seeds))
+    """Run (or resume) the sweep of ``grid_path``; returns cell name -> 'done' | 'failed'.
+    ``seeds`` replaces the grid file's; ``methods`` and ``configs`` run only that part of it."""
+    grid = narrow(load_grid(grid_path), seeds=seeds, methods=methods, configs=configs)
     root = sweep_folder(grid_path, out)
     cells = expand(grid, grid_path)
     root.mkdir(parents=True, exist_ok=True)
