@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-360 demo clean-cache
+.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-360 finals demo clean-cache
 
 install: $(STAMP)
 
@@ -46,6 +46,17 @@ diagnose: install
 	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5.json
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_curriculum.json
+
+# The last policy (end of the 5e5 budget) of every finished 90 deg 10&3 grid cell on the same
+# 500 test cases, beside the best validation point that Table I evaluates (README, "Best point
+# or last policy"). Skips cells already evaluated; ~2 min per cell.
+FINALS := results/runs/table1_final
+finals: install
+	@for d in results/runs/table1/*_fov90_h10_r3_s*; do c=$$(basename $$d); \
+	  if [ -f $$d/done.json ] && [ ! -f $(FINALS)/$$c/summary.json ]; then \
+	    m=$$($(BIN)/python -c "import json,sys; print(json.load(open(sys.argv[1]))['method'])" $$d/cell.json); \
+	    $(BIN)/mrsan eval --method $$m --checkpoint $$d/train/final --config $$d/experiment.yaml \
+	      --out $(FINALS)/$$c --no-progress || exit 1; fi; done
 
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
