@@ -47,12 +47,12 @@ diagnose: install
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_curriculum.json
 
-# The last policy (end of the 5e5 budget) of every finished 90 deg 10&3 grid cell on the same
+# The last policy (end of the 5e5 budget) of every finished Table I grid cell on the same
 # 500 test cases, beside the best validation point that Table I evaluates (README, "Best point
-# or last policy"). Skips cells already evaluated; ~2 min per cell.
+# or last policy"). Skips cells already evaluated; ~0.5-2 min per cell.
 FINALS := results/runs/table1_final
 finals: install
-	@for d in results/runs/table1/*_fov90_h10_r3_s*; do c=$$(basename $$d); \
+	@for d in results/runs/table1/*_fov90_h10_r[35]_s* results/runs/table1/*_fov360_h10_r5_s*; do c=$$(basename $$d); \
 	  if [ -f $$d/done.json ] && [ ! -f $(FINALS)/$$c/summary.json ]; then \
 	    m=$$($(BIN)/python -c "import json,sys; print(json.load(open(sys.argv[1]))['method'])" $$d/cell.json); \
 	    $(BIN)/mrsan eval --method $$m --checkpoint $$d/train/final --config $$d/experiment.yaml \
@@ -97,7 +97,8 @@ study-s1: install
 # 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, critic
 # variants, the S1 curriculum and full view; 1-3 seeds per arm (25-45 min per run on one core).
 # The README's test-suite numbers evaluate each run's best point with `mrsan eval --checkpoint
-# runs/bench_learn/<label>/<run>/best` (full-view arms: results/runs/full_view_probe/fov90_h10_r3_full.yaml).
+# runs/bench_learn/<label>/<run>/best` (full-view arms: results/runs/full_view_probe/fov90_h10_r3_full.yaml);
+# results/runs/study_s3/<label>_s<K>_final evaluates .../final, the run's last policy, the same way.
 S3 := $(BIN)/mrsan bench learn --stages S3 --out
 FROM_S1 := --set train.init_actor_from=runs/bench_learn/default
 WARMUP := --set ppo.critic_warmup_env_steps=50000
@@ -143,6 +144,8 @@ study-360: install
 	  --out $(STUDY360)/critic-st_s1 --no-progress
 	$(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
 	  --checkpoint $(STUDY360)/critic-st_s1/best --out $(STUDY360)/critic-st_s1_eval --no-progress
+	$(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
+	  --checkpoint $(STUDY360)/critic-st_s1/final --out $(STUDY360)/critic-st_s1_final_eval --no-progress
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
