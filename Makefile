@@ -135,17 +135,21 @@ study-s3: install
 	  --set "model.critic_kwargs={local_extractor: st_transformer}"
 	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10,curriculum-s1-critic-st
 
-# 360 deg 10&5 (Table I column 3): SAMARL with the critic-st critic, seed 1, against the grid
-# cell results/runs/table1/samarl_fov360_h10_r5_s1 (same settings and seed, default critic).
-# Resumable; ~2 h of one core. Evaluates the best validation point on the 500 test cases.
+# 360 deg 10&5 (Table I column 3): SAMARL with the critic-st critic, seeds 1 and 0, against the
+# grid cells results/runs/table1/samarl_fov360_h10_r5_s<K> (same settings and seed, default
+# critic). Resumable; 1-2 h of one core per seed. Evaluates the best validation point and the
+# last policy on the 500 test cases.
 STUDY360 := results/runs/study_360
+SEEDS360 ?= 1 0
 study-360: install
-	$(BIN)/mrsan train $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml --seed 1 --env-steps 500000 \
-	  --out $(STUDY360)/critic-st_s1 --no-progress
-	$(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
-	  --checkpoint $(STUDY360)/critic-st_s1/best --out $(STUDY360)/critic-st_s1_eval --no-progress
-	$(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
-	  --checkpoint $(STUDY360)/critic-st_s1/final --out $(STUDY360)/critic-st_s1_final_eval --no-progress
+	@for s in $(SEEDS360); do \
+	  $(BIN)/mrsan train $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml --seed $$s --env-steps 500000 \
+	    --out $(STUDY360)/critic-st_s$$s --no-progress && \
+	  $(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
+	    --checkpoint $(STUDY360)/critic-st_s$$s/best --out $(STUDY360)/critic-st_s$${s}_eval --no-progress && \
+	  $(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
+	    --checkpoint $(STUDY360)/critic-st_s$$s/final --out $(STUDY360)/critic-st_s$${s}_final_eval --no-progress \
+	  || exit 1; done
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
