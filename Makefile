@@ -92,6 +92,8 @@ study-s1: install
 	$(L) --label mb4-lr5e-4 --set ppo.learning_rate=5e-4 --set ppo.minibatches=4 $(LIN)
 	$(L) --label mb16-lr5e-4-sepclip --set ppo.learning_rate=5e-4 --set ppo.minibatches=16 --set ppo.separate_grad_clip=true $(LIN)
 	$(L) --seeds 2 --label critic-scaled --set "model.critic_kwargs={position_scale: 0.2}" $(LIN)
+# the joint-state critic plus its own ST-transformer over the robot's view (bounded mean, as S3's arm)
+	$(L) --seeds 2 --label critic-st --set "model.critic_kwargs={local_extractor: st_transformer}"
 	$(BIN)/mrsan bench learn --report
 
 # 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, critic
