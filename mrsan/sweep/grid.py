@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import itertools
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -139,8 +139,6 @@ def narrow(grid: GridFile, *, seeds: list[int] | None = None, methods: list[str]
     """The grid with its seeds replaced, or its methods or configurations narrowed to a subset of
     the file's (a name not in the file is a one-line ConfigError). A narrowed curriculum cell
     still starts from its source cell, which must be done already or be in the subset."""
-    from dataclasses import replace
-
     changes: dict[str, tuple] = {}
     if seeds is not None:
         changes["seeds"] = tuple(seeds)
