@@ -11,5 +11,8 @@ env:
 model:
   extractor: st_transformer
   centralized_critic: true
+  # The critic reads the joint state and the robot's own view through an ST-transformer of its
+  # own (README, Interpretations: "A centralized critic that also reads the robot's own view").
+  critic_kwargs: {local_extractor: st_transformer}
 train:
   env_steps: 10000000
