@@ -244,6 +244,10 @@ def test_pop_ready_holds_a_curriculum_cell_only_while_its_source_may_still_finis
     pending = [target, source]
     assert pop_ready(pending, tmp_path, running=set()) is source  # the source goes first
     assert pop_ready(pending, tmp_path, running={"src"}) is None  # held while the source runs
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "lock").write_text(f"{os.getpid()} {__import__('socket').gethostname()}\n")
+    assert pop_ready(pending, tmp_path, running=set()) is None  # held while another live process runs it
+    (tmp_path / "src" / "lock").unlink()
     assert pop_ready(pending, tmp_path, running=set()) is target  # source gone (failed): it runs and says so
 
 
@@ -275,3 +279,77 @@ def test_methods_and_configs_run_only_that_part_of_the_grid_and_bad_names_say_wh
                            "--out", str(tmp_path / "s")], capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "--configs tiny,big: big not in the grid file's configs" in done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "s").exists()
+
+
+def _fake_done(folder: Path) -> None:
+    """Mark a prepared cell done without training it (what the sweep reads to skip it)."""
+    (folder / "eval").mkdir(parents=True, exist_ok=True)
+    (folder / "eval" / "summary.json").write_text(json.dumps({"metrics": {"success_rate": {"value": 0.5}}}))
+    (folder / "done.json").write_text(json.dumps({"name": folder.name, "success_rate": 0.5}))
+
+
+def test_a_done_cell_trained_with_other_settings_is_refused_then_set_aside_and_retrained(tmp_path):
+    from mrsan.sweep.cell import prepare, stale_keys
+    from mrsan.sweep.run import run_sweep
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0])
+    cell = expand(load_grid(grid), grid)[0]
+    folder = tmp_path / "s" / cell.name
+    prepare(cell, folder)
+    _fake_done(folder)
+    assert stale_keys(cell, folder) == []
+    trained_with = (folder / "experiment.yaml").read_text()
+    config = tmp_path / "configs" / "samarl_tiny.yaml"  # the experiment file is edited after the cell ran
+    config.write_text(config.read_text().replace("n_epochs: 1", "n_epochs: 2"))
+    cell = expand(load_grid(grid), grid)[0]
+    assert stale_keys(cell, folder) == ["ppo.n_epochs: 1 -> 2"]
+    cmd = [sys.executable, "-m", "mrsan.cli", "sweep", str(grid), "--out", str(tmp_path / "s")]
+    refused = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr, refused.stderr
+    assert "samarl_tiny_s0: ppo.n_epochs: 1 -> 2" in refused.stderr and "--retrain-stale" in refused.stderr
+    assert (folder / "experiment.yaml").read_text() == trained_with  # the done cell's record is untouched
+    outcome = run_sweep(grid, out=tmp_path / "s", live=False, retrain_stale=True)
+    assert outcome == {cell.name: "done"}
+    aside = list((tmp_path / "s").glob(f"{cell.name}.stale-*"))
+    assert len(aside) == 1 and (aside[0] / "experiment.yaml").read_text() == trained_with  # kept, not deleted
+    assert yaml.safe_load((folder / "experiment.yaml").read_text())["ppo"]["n_epochs"] == 2
+    assert stale_keys(cell, folder) == []
+
+
+def test_a_curriculum_cell_in_another_clone_is_not_stale(tmp_path):
+    """The source policy's absolute path differs between clones; only its sweep-relative part counts."""
+    from mrsan.sweep.cell import prepare, stale_keys
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0], configs=["tiny3", "tiny"], curriculum={"tiny3": "tiny"})
+    (tmp_path / "configs" / "samarl_tiny3.yaml").write_text((tmp_path / "configs" / "samarl_tiny.yaml").read_text())
+    source, target = expand(load_grid(grid), grid)
+    for cell in (source, target):
+        prepare(cell, tmp_path / "s" / cell.name)
+        _fake_done(tmp_path / "s" / cell.name)
+    text = (tmp_path / "s" / target.name / "experiment.yaml").read_text()
+    assert str(tmp_path / "s" / source.name / "train") in text
+    (tmp_path / "s" / target.name / "experiment.yaml").write_text(text.replace(str(tmp_path), "/elsewhere/clone"))
+    assert stale_keys(target, tmp_path / "s" / target.name) == []
+
+
+def test_a_cell_another_live_process_holds_is_left_to_it_not_failed(tmp_path):
+    from mrsan.sweep.backends import _settle
+    from mrsan.sweep.cell import CellBusy, cell_args, prepare, run_cell
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0])
+    cell = expand(load_grid(grid), grid)[0]
+    folder = tmp_path / "s" / cell.name
+    prepare(cell, folder)
+    (folder / "lock").write_text(f"{os.getpid()} {__import__('socket').gethostname()}\n")  # a live holder
+    with pytest.raises(CellBusy, match="being run by"):  # locked while this sweep was already running
+        run_cell(cell_args(cell), str(folder))
+    outcome, seen = {}, []
+    state = _settle(cell, lambda: run_cell(cell_args(cell), str(folder)), True, outcome,
+                    lambda name, st, info: seen.append(st))
+    assert state == "elsewhere" and outcome == {cell.name: "elsewhere"} and seen == ["elsewhere"]  # not retried
+    # locked before the sweep starts: left to its holder, and the sweep exits 0 saying so
+    done = subprocess.run([sys.executable, "-m", "mrsan.cli", "sweep", str(grid), "--out", str(tmp_path / "s")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"running in another process: {cell.name} (rerun once it ends)" in done.stdout
+    assert not (folder / "train").exists()

@@ -79,17 +79,34 @@ def test_an_mlp_actor_of_another_team_size_does_not_fit(tmp_path):
         train(load_experiment(path), tmp_path / "mlp3")
 
 
-def test_a_critic_warmup_keeps_the_started_actor_unchanged_while_the_critic_learns(tmp_path, three):
-    data = json.loads(json.dumps(BASE)) | {"name": "warm", "env": {"num_robots": 3, "num_humans": 3}}
+def warm_started(tmp_path, three, name, **model):
+    """A 3-robot run whose actor starts from ``three`` and whose critic warm-up outlasts it (the actor
+    never trains); ``model`` keys are added to the run's. Asserts the actor arrived unchanged."""
+    data = json.loads(json.dumps(BASE)) | {"name": name, "env": {"num_robots": 3, "num_humans": 3}}
+    data["model"].update(model)
     data["train"]["init_actor_from"] = str(three / "final")
     data["ppo"]["critic_warmup_env_steps"] = 10_000  # longer than the run: the actor never trains
-    path = tmp_path / "warm.yaml"
+    path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data))
-    warm = train(load_experiment(path), tmp_path / "warm")
+    warm = train(load_experiment(path), tmp_path / name)
     source, _ = load_policy_checkpoint(three / "final")
     target, _ = load_policy_checkpoint(warm / "final")
     after = target.state_dict()
-    for name, tensor in actor(source.state_dict()).items():
-        assert torch.equal(after[name], tensor), name
+    for key, tensor in actor(source.state_dict()).items():
+        assert torch.equal(after[key], tensor), key
+    return warm, target
+
+
+def test_a_critic_warmup_keeps_the_started_actor_unchanged_while_the_critic_learns(tmp_path, three):
+    warm, _ = warm_started(tmp_path, three, "warm")
     progress = (warm / "sb3" / "segment_1" / "progress.csv").read_text()
     assert "train/actor_frozen" in progress and "train/value_loss" in progress
+
+
+def test_a_joint_critic_actor_starts_a_run_whose_critic_also_reads_the_local_view(tmp_path, three):
+    """Table I's curriculum: SAMARL's S1 cell (joint-state critic) starts the 90° cells, whose critic
+    also reads the robot's own view through an ST-transformer of its own (critic_kwargs)."""
+    local = {"local_extractor": "st_transformer", "local_extractor_kwargs": {"d_model": 8, "features_dim": 16}}
+    _, target = warm_started(tmp_path, three, "critic_st", critic_kwargs=local)
+    critic_local = [k for k in target.state_dict() if not k.startswith(ACTOR_PREFIXES) and ".local." in k]
+    assert critic_local, "the critic has no extractor of its own over the local view"

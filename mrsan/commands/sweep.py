@@ -1,5 +1,5 @@
 """``mrsan sweep GRID.yaml [--backend local|ray] [--address ADDR] [--max-parallel K] [--seeds S]
-[--methods M] [--configs C]``: a grid of runs (or the part of it that ``--methods``/``--configs`` name).
+[--methods M] [--configs C] [--retrain-stale]``: a grid of runs (or the part of it that ``--methods``/``--configs`` name).
 
 Every cell of the grid file (methods × configurations × seeds × hyperparameter lists, see
 :mod:`mrsan.sweep.grid`) is one ``mrsan train`` run followed by its ``mrsan eval`` on the
@@ -27,6 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--configs", default=None,
                    help="comma-separated configurations: run only these of the grid file's")
     p.add_argument("--out", default=None, help="sweep folder (default runs/sweeps/<grid name>)")
+    p.add_argument("--retrain-stale", action="store_true",
+                   help="done cells trained with other settings than the grid's now (an edited config file): "
+                        "rename them <cell>.stale-<time> and retrain them (default: refuse, saying which)")
 
 
 def _seeds(text: str | None) -> list[int] | None:
@@ -54,10 +57,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--retries {args.retries} must be >= 0")
     outcome = run_sweep(args.grid, out=args.out, backend=args.backend, address=args.address,
                         max_parallel=args.max_parallel, retries=args.retries, seeds=_seeds(args.seeds),
-                        methods=_names(args.methods), configs=_names(args.configs))
-    failed = sorted(n for n, s in outcome.items() if s != "done")
+                        methods=_names(args.methods), configs=_names(args.configs),
+                        retrain_stale=args.retrain_stale)
+    failed = sorted(n for n, s in outcome.items() if s == "failed")
+    elsewhere = sorted(n for n, s in outcome.items() if s == "elsewhere")
     folder = sweep_folder(args.grid, args.out)
-    print(f"sweep {folder}: {len(outcome) - len(failed)} of {len(outcome)} cells done"
+    print(f"sweep {folder}: {sum(s == 'done' for s in outcome.values())} of {len(outcome)} cells done"
+          + (f"; running in another process: {', '.join(elsewhere)} (rerun once it ends)" if elsewhere else "")
           + (f"; failed: {', '.join(failed)} (see <cell>/error.txt; rerun to retry)" if failed else "")
           + f"\nresults: mrsan table {folder}; curves: mrsan plot curves {folder} --out curves.png")
     return 1 if failed else 0

@@ -3,7 +3,8 @@
 Both backends call :func:`mrsan.sweep.cell.run_cell` for every cell that is not done, at most
 ``max_parallel`` at a time, retry a cell that fails or whose worker dies (``retries`` more
 attempts; each resumes from the cell's last checkpoint), and report every change of state
-to ``report(name, state, info)`` (``state``: running, done, retrying, failed).
+to ``report(name, state, info)`` (``state``: running, done, retrying, failed, elsewhere: a cell
+that another live process, e.g. a second sweep on the same folder, holds is left to it, not retried).
 
 * ``local``: each cell runs in its own child process (``multiprocessing`` spawn context, one
   torch thread per cell); the pool is sized to the machine (CPU count − 1, at least 1).
@@ -17,12 +18,13 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable
 
-from mrsan.sweep.cell import cell_args, die_with_parent, pop_ready, run_cell
+from mrsan.sweep.cell import CellBusy, CellFailed, cell_args, die_with_parent, pop_ready, run_cell
 from mrsan.sweep.grid import Cell
 
 Report = Callable[[str, str, dict[str, Any]], None]
@@ -61,6 +63,8 @@ def run_local(cells: list[Cell], root: Path, *, max_parallel: int | None, retrie
                     fut = pool.submit(run_cell, cell_args(cell), str(root / cell.name), ship)
                 running[fut] = cell
                 report(cell.name, "running", {"attempt": attempts[cell.name]})
+            if not running:  # every pending cell waits on a source another process runs
+                time.sleep(2.0)
             finished, _ = wait(list(running), timeout=2.0, return_when=FIRST_COMPLETED)
             for fut in finished:
                 cell = running.pop(fut)
@@ -92,7 +96,7 @@ def run_ray(cells: list[Cell], root: Path, *, address: str | None, max_parallel:
             init["address"] = address
         ray.init(**init)
     task = ray.remote(num_cpus=cpus_per_cell, num_gpus=gpus_per_cell, max_retries=retries,
-                      retry_exceptions=True)(run_cell)
+                      retry_exceptions=[CellFailed])(run_cell)  # never a CellBusy: that cell is left to its holder
     parallel = max_parallel or max(1, int(ray.cluster_resources().get("CPU", 1) // max(cpus_per_cell, 1e-9)))
     pending, running, outcome = list(cells), {}, {}
     try:
@@ -103,6 +107,9 @@ def run_ray(cells: list[Cell], root: Path, *, address: str | None, max_parallel:
                     break
                 running[task.remote(cell_args(cell), str(root / cell.name), ship)] = cell
                 report(cell.name, "running", {})
+            if not running:  # every pending cell waits on a source another process runs
+                time.sleep(2.0)
+                continue
             ready, _ = ray.wait(list(running), num_returns=1, timeout=2.0)
             for ref in ready:
                 cell = running.pop(ref)
@@ -120,6 +127,10 @@ def _settle(cell: Cell, result: Callable[[], dict[str, Any]], may_retry: bool, o
     try:
         info = result()
     except Exception as err:
+        if _busy(err):  # another live process runs it (a second sweep on the folder): left to it
+            outcome[cell.name] = "elsewhere"
+            report(cell.name, "elsewhere", {"error": _first_line(err)})
+            return "elsewhere"
         if may_retry:
             report(cell.name, "retrying", {"error": _first_line(err), "attempt": attempt})
             return "retry"
@@ -129,6 +140,12 @@ def _settle(cell: Cell, result: Callable[[], dict[str, Any]], may_retry: bool, o
     outcome[cell.name] = "done"
     report(cell.name, "done", info)
     return "done"
+
+
+def _busy(err: BaseException) -> bool:
+    """A CellBusy, also when Ray wraps it in a RayTaskError (matched by name: Ray's class is dynamic)."""
+    return isinstance(err, CellBusy) or any(c.__name__ == "CellBusy" for c in type(err).__mro__) or (
+        isinstance(getattr(err, "cause", None), CellBusy))
 
 
 def _first_line(err: BaseException) -> str:

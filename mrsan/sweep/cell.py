@@ -30,7 +30,7 @@ import socket
 import subprocess
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +42,10 @@ DONE_FILE, CELL_FILE, LOCK_FILE, ERROR_FILE = "done.json", "cell.json", "lock", 
 
 class CellFailed(RuntimeError):
     """A cell's train or eval command exited with an error (the message has its output's tail)."""
+
+
+class CellBusy(RuntimeError):
+    """The cell is being run by another live process (another sweep on the same folder): not a failure."""
 
 
 def is_done(folder: Path) -> bool:
@@ -127,15 +131,64 @@ def source_policy(cell: Cell, folder: Path) -> Path | None:
     return source / "train" / policy
 
 
+def _with_start(cell: Cell, folder: Path) -> Cell:
+    """The cell with ``train.init_actor_from`` set to its curriculum source's policy (if any)."""
+    start = source_policy(cell, folder)
+    if start is None:
+        return cell
+    train = {**cell.overrides.get("train", {}), "init_actor_from": str(start.resolve())}
+    return replace(cell, overrides={**cell.overrides, "train": train})
+
+
+def _flat(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict) and value:
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def stale_keys(cell: Cell, folder: Path) -> list[str]:
+    """What a done cell's experiment file says differently from the grid now (``[]``: it is current).
+
+    A done cell trained with other settings (say a config file edited since) would otherwise be
+    reported as the grid's result. The curriculum source is compared by the sweep-relative part of
+    its path (``<source cell>/train/<policy>``), so a clone in another folder is not stale."""
+    import yaml
+
+    from mrsan.sweep.grid import cell_experiment
+
+    try:
+        saved = yaml.safe_load((folder / "experiment.yaml").read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return ["experiment.yaml (missing or unreadable)"]
+    now = cell_experiment(_with_start(cell, folder))
+
+    def normal(exp: dict[str, Any]) -> dict[str, Any]:
+        flat = _flat(exp)
+        start = flat.get("train.init_actor_from")
+        if start:
+            flat["train.init_actor_from"] = "/".join(Path(str(start)).parts[-3:])
+        return flat
+
+    saved, now = normal(saved), normal(now)
+    return [f"{k}: {saved.get(k, '(unset)')!r} -> {now.get(k, '(unset)')!r}"
+            for k in sorted(set(saved) | set(now)) if saved.get(k) != now.get(k)]
+
+
+def set_aside(folder: Path) -> Path:
+    """Rename a cell folder ``<cell>.stale-<time>`` (nothing deleted), so that the cell runs anew."""
+    aside = folder.with_name(f"{folder.name}.stale-{time.strftime('%Y%m%d-%H%M%S')}")
+    folder.rename(aside)
+    return aside
+
+
 def prepare(cell: Cell, folder: Path) -> None:
     """Write the cell's description and experiment file (checked, so a bad override fails here)."""
     folder.mkdir(parents=True, exist_ok=True)
-    start = source_policy(cell, folder)
-    if start is not None:
-        from dataclasses import replace
-
-        train = {**cell.overrides.get("train", {}), "init_actor_from": str(start.resolve())}
-        cell = replace(cell, overrides={**cell.overrides, "train": train})
+    cell = _with_start(cell, folder)
     write_json(folder / CELL_FILE, {"name": cell.name, "method": cell.method, "config": cell.config,
                                     "seed": cell.seed, "variant": cell.variant, "group": cell.group,
                                     "experiment": str(cell.experiment), "overrides": cell.overrides,
@@ -156,7 +209,7 @@ def run_cell(cell_dict: dict[str, Any], folder: str, ship: str | None = None) ->
         return json.loads((out / DONE_FILE).read_text())
     other = holder(out)
     if other is not None:
-        raise CellFailed(f"{cell.name} is being run by {other}; not starting it twice")
+        raise CellBusy(f"{cell.name} is being run by {other}; left to it (rerun once it ends)")
     prepare(cell, out)
     cmd = [sys.executable, "-m", "mrsan.sweep.cell", str(out)] + (["--ship", str(ship)] if ship else [])
     try:
@@ -266,12 +319,14 @@ def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
 def pop_ready(pending: list[Cell], root: Path, running: set[str]) -> Cell | None:
     """Take the first pending cell that may start now, or None while every one waits.
 
-    A curriculum cell waits while its source cell is pending or running (``running``: names);
-    once the source is done it may start, and if the source failed (or is not in this sweep)
-    it starts and fails at once, saying which source it needs."""
+    A curriculum cell waits while its source cell is pending or running (``running``: names), here
+    or in another live process (a second sweep on the folder holds its lock); once the source is
+    done it may start, and if the source failed (or is in no sweep) it starts and fails at once,
+    saying which source it needs."""
     waiting = running | {c.name for c in pending}
     for i, cell in enumerate(pending):
-        if not cell.init_from or is_done(root / cell.init_from) or cell.init_from not in waiting:
+        source = cell.init_from
+        if not source or is_done(root / source) or (source not in waiting and holder(root / source) is None):
             return pending.pop(i)
     return None
 

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from mrsan.run_info import provenance, write_json
-from mrsan.sweep.cell import env_steps_done, holder, is_done, prepare
+from mrsan.typed_config import ConfigError
+from mrsan.sweep.cell import env_steps_done, holder, is_done, prepare, set_aside, stale_keys
 from mrsan.sweep.grid import Cell, expand, load_grid, narrow, ship_dir
 
 SWEEP_FILE = "sweep.json"
@@ -107,15 +108,28 @@ def run_sweep(grid_path: str | Path, *, out: str | Path | None = None, backend: 
               address: str | None = None, max_parallel: int | None = None, retries: int = 2,
               seeds: list[int] | None = None, methods: list[str] | None = None,
               configs: list[str] | None = None, live: bool | None = None,
-              ray_init: dict[str, Any] | None = None) -> dict[str, str]:
-    """Run (or resume) the sweep of ``grid_path``; returns cell name -> 'done' | 'failed'.
-    ``seeds`` replaces the grid file's; ``methods`` and ``configs`` run only that part of it."""
+              ray_init: dict[str, Any] | None = None, retrain_stale: bool = False) -> dict[str, str]:
+    """Run (or resume) the sweep of ``grid_path``; returns cell name -> 'done' | 'failed' | 'elsewhere'
+    (being run by another live process). ``seeds`` replaces the grid file's; ``methods`` and
+    ``configs`` run only that part of it. A done cell whose experiment file differs from what the
+    grid gives now is a ConfigError, unless ``retrain_stale`` sets it aside and retrains it."""
     grid = narrow(load_grid(grid_path), seeds=seeds, methods=methods, configs=configs)
     root = sweep_folder(grid_path, out)
     cells = expand(grid, grid_path)
     root.mkdir(parents=True, exist_ok=True)
-    for cell in cells:  # every experiment file written and checked before anything runs
-        prepare(cell, root / cell.name)
+    stale = {c.name: keys for c in cells if is_done(root / c.name) and (keys := stale_keys(c, root / c.name))}
+    if stale and not retrain_stale:
+        first, keys = next(iter(stale.items()))
+        raise ConfigError(f"{len(stale)} done cell(s) of {root} were trained with other settings than the grid's now "
+                          f"({first}: {'; '.join(keys)}" + (f"; also {', '.join(list(stale)[1:])}" if len(stale) > 1
+                                                            else "") +
+                          "): rerun with --retrain-stale to set them aside (renamed <cell>.stale-<time>) and retrain "
+                          "them, or restore the settings they were trained with")
+    for name in stale:
+        print(f"{name}: trained with other settings; kept as {set_aside(root / name).name}, retraining", flush=True)
+    for cell in cells:  # every experiment file written and checked before anything runs (done cells kept as run)
+        if not is_done(root / cell.name):
+            prepare(cell, root / cell.name)
     known = _known_cells(root)
     known.update({c.name: {k: v for k, v in asdict(c).items() if k != "experiment"} | {"group": c.group}
                   for c in cells})
@@ -126,7 +140,7 @@ def run_sweep(grid_path: str | Path, *, out: str | Path | None = None, backend: 
     for name, who in busy.items():
         print(f"{name}: being run by {who}; left to it", flush=True)
     todo = [c for c in cells if c.name not in done and c.name not in busy]
-    outcome = {name: "done" for name in done}
+    outcome = {name: "done" for name in done} | {name: "elsewhere" for name in busy}
     ship = None if grid.ship is None else str(ship_dir(grid, grid_path))
     with Progress(cells, root, done, live) as progress:
         if backend == "local":
