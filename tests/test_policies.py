@@ -252,7 +252,7 @@ def test_predict_local_is_batch_invariant(actor_cls):
     sp = observation_space(N_ROBOTS, N_HUMANS, HISTORY, with_global=False)
     obs = sample_observation(sp, rng, (96,))
     full = policy.predict_local(obs)
-    for n in (1, 2, 3, 5, 8):
+    for n in (1, 2, 3, 5, 8, 13, 16, 17):
         for start in (0, 41):
             part = policy.predict_local({k: v[start:start + n] for k, v in obs.items()})
             np.testing.assert_array_equal(part, full[start:start + n], err_msg=f"{n} rows at {start}")

@@ -43,10 +43,11 @@ from mrsan.models.st_transformer import STTransformer
 #: Output-layer gain of the action head (paper §V-A; SB3's default with ortho_init).
 ACTION_NET_GAIN = 0.01
 # predict_local pads a batch to at least this many rows: CPU kernels round differently
-# for 1-3 rows (1-6e-7 in the action), so without it an episode's actions would depend on
-# how many robots/episodes share its forward pass; from 4 rows on every row's output is
-# bit-identical whatever the batch (tests/test_policies.py::test_predict_local_is_batch_invariant)
-MIN_PREDICT_ROWS = 8
+# for small batches (1-6e-7 in the action), so without it an episode's actions would depend
+# on how many robots/episodes share its forward pass. On AVX2 CPUs 4 rows were enough; on an
+# AVX-512 Xeon one row padded to 8 still differed from the same row in a 96-row batch by
+# 1-4e-7, padded to 16 it did not (tests/test_policies.py::test_predict_local_is_batch_invariant)
+MIN_PREDICT_ROWS = 16
 
 
 class DiscMean(nn.Module):
