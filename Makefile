@@ -36,15 +36,17 @@ figures: install
 
 # Why SAMARL fails on 90° 10&3: every collision of the 500 test cases (the from-scratch policies
 # of seeds 0 and 1 that the README's analysis is about; the 90° 10&5 one and the S1-curriculum
-# 90° 10&3 one are shipped).
+# 90° 10&3 one, seed 0 with the joint-state critic, were shipped until the critic-st cells
+# replaced them and stay in their run folders).
+JC := results/runs/table1_joint_critic
 diagnose: install
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint results/runs/table1_v1/samarl_fov90_h10_r3_s0/train/final/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3.json
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint results/runs/samarl_fov90_h10_r3_s1/final/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_s1.json
-	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r5.zip \
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(JC)/samarl_fov90_h10_r5_s0/train/best/policy.zip \
 	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5.json
-	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(JC)/samarl_fov90_h10_r3_s0/train/best/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_curriculum.json
 
 # The last policy (end of the 5e5 budget) of every finished Table I grid cell on the same
@@ -138,7 +140,7 @@ study-s3: install
 	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10,curriculum-s1-critic-st
 
 # 360 deg 10&5 (Table I column 3): SAMARL with the critic-st critic, seeds 1 and 0, against the
-# grid cells results/runs/table1/samarl_fov360_h10_r5_s<K> (same settings and seed, default
+# joint-critic grid cells results/runs/table1_joint_critic/samarl_fov360_h10_r5_s<K> (same settings and seed, default
 # critic). Resumable; 1-2 h of one core per seed. Evaluates the best validation point and the
 # last policy on the 500 test cases.
 STUDY360 := results/runs/study_360
