@@ -1,0 +1,13 @@
+name: samarl_fov360_h10_r5_s2
+method: samarl
+env:
+  fov_deg: 360
+  num_humans: 10
+  num_robots: 5
+model:
+  extractor: st_transformer
+  centralized_critic: true
+  critic_kwargs:
+    local_extractor: st_transformer
+train:
+  env_steps: 10000000
