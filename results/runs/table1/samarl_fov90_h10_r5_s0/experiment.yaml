@@ -1,0 +1,16 @@
+name: samarl_fov90_h10_r5_s0
+method: samarl
+env:
+  fov_deg: 90
+  num_humans: 10
+  num_robots: 5
+model:
+  extractor: st_transformer
+  centralized_critic: true
+  critic_kwargs:
+    local_extractor: st_transformer
+train:
+  env_steps: 10000000
+  init_actor_from: /work/main/results/runs/table1/samarl_fov90_h10_r3_s0/train/best
+ppo:
+  critic_warmup_env_steps: 50000
