@@ -143,9 +143,8 @@ def _settle(cell: Cell, result: Callable[[], dict[str, Any]], may_retry: bool, o
 
 
 def _busy(err: BaseException) -> bool:
-    """A CellBusy, also when Ray wraps it in a RayTaskError (matched by name: Ray's class is dynamic)."""
-    return isinstance(err, CellBusy) or any(c.__name__ == "CellBusy" for c in type(err).__mro__) or (
-        isinstance(getattr(err, "cause", None), CellBusy))
+    """A CellBusy, also when Ray wraps it in a RayTaskError (an instance of the cause's class, or with it as ``cause``)."""
+    return isinstance(err, CellBusy) or isinstance(getattr(err, "cause", None), CellBusy)
 
 
 def _first_line(err: BaseException) -> str:

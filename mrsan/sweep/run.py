@@ -119,23 +119,22 @@ def run_sweep(grid_path: str | Path, *, out: str | Path | None = None, backend: 
     root.mkdir(parents=True, exist_ok=True)
     stale = {c.name: keys for c in cells if is_done(root / c.name) and (keys := stale_keys(c, root / c.name))}
     if stale and not retrain_stale:
-        first, keys = next(iter(stale.items()))
+        first, *others = stale
+        also = f"; also {', '.join(others)}" if others else ""
         raise ConfigError(f"{len(stale)} done cell(s) of {root} were trained with other settings than the grid's now "
-                          f"({first}: {'; '.join(keys)}" + (f"; also {', '.join(list(stale)[1:])}" if len(stale) > 1
-                                                            else "") +
-                          "): rerun with --retrain-stale to set them aside (renamed <cell>.stale-<time>) and retrain "
-                          "them, or restore the settings they were trained with")
+                          f"({first}: {'; '.join(stale[first])}{also}): rerun with --retrain-stale to set them aside "
+                          "(renamed <cell>.stale-<time>) and retrain them, or restore the settings they were trained with")
     for name in stale:
         print(f"{name}: trained with other settings; kept as {set_aside(root / name).name}, retraining", flush=True)
+    done = {c.name for c in cells if is_done(root / c.name)}
     for cell in cells:  # every experiment file written and checked before anything runs (done cells kept as run)
-        if not is_done(root / cell.name):
+        if cell.name not in done:
             prepare(cell, root / cell.name)
     known = _known_cells(root)
     known.update({c.name: {k: v for k, v in asdict(c).items() if k != "experiment"} | {"group": c.group}
                   for c in cells})
     write_json(root / SWEEP_FILE, {"grid": str(grid_path), "name": grid.name, "cells": known,
                                    "provenance": provenance()})
-    done = {c.name for c in cells if is_done(root / c.name)}
     busy = {c.name: h for c in cells if c.name not in done and (h := holder(root / c.name))}
     for name, who in busy.items():
         print(f"{name}: being run by {who}; left to it", flush=True)
