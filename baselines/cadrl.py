@@ -111,6 +111,13 @@ class CADRLConfig:
     crowdnav_collision_penalty: float = -0.25
     crowdnav_discomfort_dist: float = 0.2
     crowdnav_discomfort_factor: float = 0.5
+    # --- best-point selection (ours; the learned methods' rule, mrsan/marl/callbacks.py): every
+    # ``validation_interval`` RL episodes (and after imitation) the greedy network plays the first
+    # ``validation_episodes`` cases of the config's validation suite (disjoint from the test
+    # suite); the best point by (team success, robot goal rate), ties to the later, is kept as
+    # best.pt. 0 = no validation (only the last network exists).
+    validation_interval: int = 0
+    validation_episodes: int = 64
     # --- bookkeeping (ours) ---
     log_interval: int = 10            # RL episodes per CSV row
     checkpoint_minutes: float = 3.0   # wall-clock interval between checkpoints
@@ -127,10 +134,10 @@ class CADRLConfig:
              "mlp_dims", "a list of positive layer widths ending in 1")
         need(self.speed_samples >= 1, "speed_samples", "must be >= 1")
         need(self.rotation_samples >= 1, "rotation_samples", "must be >= 1")
-        for key in ("il_episodes", "il_epochs", "rl_episodes", "resume_refill_episodes"):
+        for key in ("il_episodes", "il_epochs", "rl_episodes", "resume_refill_episodes", "validation_interval"):
             need(getattr(self, key) >= 0, key, "must be >= 0")
         for key in ("batch_size", "train_batches", "sample_episodes", "target_update_interval",
-                    "capacity", "log_interval"):
+                    "capacity", "log_interval", "validation_episodes"):
             need(getattr(self, key) >= 1, key, "must be >= 1")
         need(self.epsilon_decay >= 0, "epsilon_decay", "must be >= 0")
         for key in ("epsilon_start", "epsilon_end"):
@@ -155,7 +162,7 @@ class CADRLConfig:
 
 
 #: keys added after checkpoints were first written, with the value those checkpoints used
-ADDED_KEYS = {"il_demonstrator": "fov"}
+ADDED_KEYS = {"il_demonstrator": "fov", "validation_interval": 0, "validation_episodes": 64}
 
 
 def make_cadrl_config(data: Mapping[str, Any] | None = None, **overrides: Any) -> CADRLConfig:

@@ -20,6 +20,12 @@ imitation learning on ORCA demonstrations, then deep V-learning with ε-greedy e
    ``train_batches`` SGD batches of ``batch_size`` (lr ``rl_learning_rate``, momentum 0.9)
    from a replay memory of ``capacity`` states (the IL states are its first content, as in
    CrowdNav). The target network is copied every ``target_update_interval`` episodes.
+3. **Best point (ours, optional).** With ``validation_interval`` > 0 the greedy network plays
+   ``validation_episodes`` cases of the config's validation suite after imitation and every
+   ``validation_interval`` RL episodes (``validation.csv``); the best point by (team success,
+   robot goal rate), ties to the later, is copied to ``best.pt``, the rule the learned
+   methods' best policy follows. Validation never changes training: its episodes come from
+   their own seed range and draw no random numbers.
 
 Multi-robot: parameter sharing (one network for all robots) and experience from every robot.
 A state with several neighbours is stored as all its visible pairs; its value is the min over
@@ -30,7 +36,8 @@ collision, goal reached, closest surface distance to a human) or the env's SPEC 
 
 Output in ``out_dir``: ``checkpoint.pt`` (model, target model, optimizer, counters, configs,
 git hash; no replay memory, so it stays a few hundred KB), written every
-``checkpoint_minutes`` and at the end, and ``progress.csv`` (phase il_demo / il / rl,
+``checkpoint_minutes``, at each validation point and at the end, ``best.pt`` (the checkpoint
+of the best validation point) and ``progress.csv`` (phase il_demo / il / rl,
 episode, env steps, wall seconds, ε, success / collision / timeout rates and the mean
 discounted return over the episodes since the previous row, value loss in network units,
 replay size). Running again on the same
@@ -49,6 +56,7 @@ import argparse
 import copy
 import csv
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -62,8 +70,9 @@ from baselines.cadrl import (ADDED_KEYS, CHECKPOINT_KIND, CHECKPOINT_VERSION, JO
                              CADRLPolicy, joint_pairs, make_cadrl_config, make_policy,
                              min_pair_value, neighbour_states, read_checkpoint)
 from mrsan.env.config import EnvConfig
-from mrsan.env.parallel_env import CircleCrossingEnv
-from mrsan.env.seeds import TRAIN_SEED_LIMIT
+from mrsan.env.parallel_env import CircleCrossingEnv, episode_outcome
+from mrsan.env.seeds import TRAIN_SEED_LIMIT, suite_seeds
+from mrsan.env.world import play_batch
 from mrsan.eval.policy import strip_global, velocity_action
 from mrsan.experiment import Experiment, load_experiment
 from mrsan.sim.orca import orca_step
@@ -71,6 +80,8 @@ from mrsan.typed_config import to_dict
 
 CSV_FIELDS = ("phase", "episode", "env_steps", "wall_s", "epsilon", "episodes", "success_rate",
               "collision_rate", "timeout_rate", "mean_return", "loss", "memory")
+VALIDATION_FIELDS = ("episode", "env_steps", "wall_s", "success_rate", "robot_goal_rate", "collision_rate",
+                     "timeout_rate", "best")
 # config keys that may change between a run and its resumption
 RESUMABLE_KEYS = ("rl_episodes", "log_interval", "checkpoint_minutes", "resume_refill_episodes")
 PHASE_IL, PHASE_RL, PHASE_REFILL = 1, 2, 3
@@ -270,6 +281,19 @@ def rl_samples(ep: dict, gamma_bar: float, target: torch.nn.Module, scale: float
         yield pairs, mask, values / scale
 
 
+def validation_metrics(policy: CADRLPolicy, env_cfg: EnvConfig, seeds: list[int]) -> dict[str, float]:
+    """The greedy policy on ``seeds``, all episodes stepped together: the joint outcome rates
+    (SPEC §7) and the fraction of robots at their goal at the end."""
+    world, _, _ = play_batch(env_cfg, seeds, policy.act_batch)
+    outcomes = [episode_outcome(world.episode.collision[e], bool(world.robots.reached[e].all()))
+                for e in range(len(seeds))]
+    n = max(len(outcomes), 1)
+    return {"success_rate": sum(o == "success" for o in outcomes) / n,
+            "robot_goal_rate": float(world.robots.reached.mean()),
+            "collision_rate": sum(o.startswith("collision") for o in outcomes) / n,
+            "timeout_rate": sum(o == "timeout" for o in outcomes) / n}
+
+
 def episode_return(ep: dict, gamma_bar: float) -> float:
     """Mean over robots of the discounted return from the start (CrowdNav's 'total reward')."""
     rets = [discounted_returns(np.asarray(t["rewards"]), gamma_bar)[0] if t["rewards"] else 0.0
@@ -332,30 +356,31 @@ def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
 
 
 class ProgressLog:
-    """``progress.csv``: appended row by row; on resume trimmed to the checkpoint's counters."""
+    """A CSV appended row by row (``progress.csv``, ``validation.csv``); on resume trimmed to
+    the checkpoint's counters (rows without a ``phase`` are RL-phase rows)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, fields: tuple[str, ...] = CSV_FIELDS):
         self.path = path
+        self.fields = fields
 
     def trim(self, il_done: bool, rl_episode: int) -> None:
         if not self.path.exists():
             return
         with self.path.open(newline="") as fh:
             rows = list(csv.DictReader(fh))
-        keep = [r for r in rows if (r["phase"] != "rl" and il_done)
-                or (r["phase"] == "rl" and il_done and int(r["episode"]) <= rl_episode)]
+        keep = [r for r in rows if il_done and (r.get("phase", "rl") != "rl" or int(r["episode"]) <= rl_episode)]
         self._write_all(keep)
 
     def _write_all(self, rows: list[dict]) -> None:
         with self.path.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, CSV_FIELDS)
+            w = csv.DictWriter(fh, self.fields)
             w.writeheader()
             w.writerows(rows)
 
     def append(self, row: dict[str, Any]) -> None:
         new = not self.path.exists()
         with self.path.open("a", newline="") as fh:
-            w = csv.DictWriter(fh, CSV_FIELDS)
+            w = csv.DictWriter(fh, self.fields)
             if new:
                 w.writeheader()
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
@@ -412,7 +437,9 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
+    best_path = out / "best.pt"
     progress = ProgressLog(out / "progress.csv")
+    val_log = ProgressLog(out / "validation.csv", VALIDATION_FIELDS)
 
     env = CircleCrossingEnv(env_cfg)
     torch.manual_seed(cfg.seed)
@@ -423,6 +450,8 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
     k = env_cfg.num_humans + max(env_cfg.num_robots - 1, 1)
     memory = ReplayMemory(cfg.capacity, k)
     state = {"il_done": False, "rl_episode": 0, "env_steps": 0, "wall_s": 0.0}
+    # validation (cadrl.validation_interval > 0): the last validated RL episode and the best point
+    state.update({"validated": None, "best_key": None, "best_episode": None})
     optimizer = None
 
     if ckpt_path.exists():
@@ -430,17 +459,24 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
         _check_same_run(data, cfg, env_cfg, ckpt_path)
         model.load_state_dict(data["model"])
         target.load_state_dict(data["target_model"])
-        state.update({k_: data[k_] for k_ in state})
+        state.update({k_: data.get(k_, state[k_]) for k_ in state})
         if state["il_done"]:
             optimizer = make_optimizer(model, cfg.rl_learning_rate, cfg.momentum)
             optimizer.load_state_dict(data["optimizer"])
         progress.trim(state["il_done"], state["rl_episode"])
+        _reconcile_best(state, ckpt_path, best_path)
         say(f"cadrl: resuming {out} at RL episode {state['rl_episode']} "
             f"({state['env_steps']} env steps, {state['wall_s'] / 60:.1f} min so far)")
     else:
         progress.trim(False, 0)
     if progress.path.exists() and not state["il_done"]:
         progress.path.unlink()
+    # validation rows up to the last validation point the checkpoint recorded
+    val_log.trim(state["il_done"], -1 if state["validated"] is None else state["validated"])
+    if not state["il_done"] or state["validated"] is None:
+        val_log.path.unlink(missing_ok=True)
+        best_path.unlink(missing_ok=True)
+    val_seeds = suite_seeds(env_cfg, cfg.validation_episodes, "validation") if cfg.validation_interval else []
 
     start = time.monotonic()
     wall0 = state["wall_s"]
@@ -453,11 +489,34 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
             "kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION,
             "model": model.state_dict(), "target_model": target.state_dict(),
             "optimizer": optimizer.state_dict() if optimizer is not None else None,
-            "il_done": state["il_done"], "rl_episode": state["rl_episode"],
-            "env_steps": state["env_steps"], "wall_s": wall(),
+            **{k_: state[k_] for k_ in ("il_done", "rl_episode", "env_steps", "validated", "best_key",
+                                        "best_episode")},
+            "wall_s": wall(),
             "cadrl_config": to_dict(cfg), "env_config": to_dict(env_cfg),
             "experiment": exp.name, "git": git_hash(),
         })
+
+    def validation_point(last: bool = False) -> None:
+        """Validate the current network (due every ``validation_interval`` RL episodes from 0, and
+        at the end of training), record it, checkpoint, and copy the checkpoint to best.pt on a
+        new best."""
+        episode = state["rl_episode"]
+        due = last or episode % max(cfg.validation_interval, 1) == 0
+        if not cfg.validation_interval or not due or state["validated"] == episode:
+            return
+        metrics = validation_metrics(policy, env_cfg, val_seeds)
+        key = [metrics["success_rate"], metrics["robot_goal_rate"]]
+        best = state["best_key"] is None or key >= list(state["best_key"])
+        if best:
+            state["best_key"], state["best_episode"] = key, episode
+        state["validated"] = episode
+        val_log.append({"episode": episode, "env_steps": state["env_steps"], "wall_s": wall(), **metrics,
+                        "best": int(best)})
+        checkpoint()
+        if best:
+            _copy_atomic(ckpt_path, best_path)
+        say(f"cadrl: validation at RL episode {episode}: success {metrics['success_rate']:.3f}, robot goal "
+            f"rate {metrics['robot_goal_rate']:.3f}{' (best so far)' if best else ''}")
 
     # ---------------------------------------------------------------- imitation learning
     if not state["il_done"]:
@@ -502,6 +561,7 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
     last_ckpt = time.monotonic()
     win = Window()
     try:
+        validation_point()  # the imitation network (episode 0), or a point a killed run left undone
         while state["rl_episode"] < cfg.rl_episodes and not _budget_hit(state, env_steps):
             episode = state["rl_episode"]
             eps = cfg.epsilon(episode)
@@ -525,6 +585,7 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
                     f"{row['success_rate']:.2f} collision {row['collision_rate']:.2f} return "
                     f"{row['mean_return']:.2f} loss {row['loss']:.3g} ({wall() / 60:.1f} min)")
                 win = Window()
+            validation_point()
             if time.monotonic() - last_ckpt >= cfg.checkpoint_minutes * 60.0:
                 checkpoint()
                 last_ckpt = time.monotonic()
@@ -532,10 +593,33 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
         checkpoint()
         say(f"cadrl: interrupted; checkpoint at RL episode {state['rl_episode']} in {ckpt_path}")
         raise
+    validation_point(last=True)
     checkpoint()
+    best = f"; best validation point: RL episode {state['best_episode']}" if state["best_episode"] is not None else ""
     say(f"cadrl: done, {state['rl_episode']} RL episodes, {state['env_steps']} env steps, "
-        f"{wall() / 60:.1f} min -> {ckpt_path}")
+        f"{wall() / 60:.1f} min -> {ckpt_path}{best}")
     return ckpt_path
+
+
+def _copy_atomic(src: Path, dst: Path) -> None:
+    tmp = dst.with_suffix(".tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def _reconcile_best(state: dict, ckpt_path: Path, best_path: Path) -> None:
+    """After a resume: best.pt must hold the checkpoint's best point. A run killed between its
+    checkpoint at a new best and the copy gets the copy now (the checkpoint is that point)."""
+    best = state["best_episode"]
+    if best is None:
+        return
+    have = read_checkpoint(best_path)["rl_episode"] if best_path.exists() else None
+    if have == best:
+        return
+    if state["rl_episode"] != best:
+        raise ValueError(f"{best_path} holds RL episode {have} but the run's best validation point is "
+                         f"{best}, which {ckpt_path} cannot restore; use a new out dir")
+    _copy_atomic(ckpt_path, best_path)
 
 
 def _budget_hit(state: dict, env_steps: int | None) -> bool:
@@ -580,8 +664,6 @@ def main(argv: list[str] | None = None) -> int:
         path = train(exp, out, episodes=args.episodes, env_steps=args.env_steps,
                      il_episodes=args.il_episodes, seed=args.seed)
         if args.copy_to:
-            import shutil
-
             Path(args.copy_to).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, args.copy_to)
             print(f"cadrl: copied {path} -> {args.copy_to}")

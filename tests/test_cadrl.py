@@ -192,6 +192,47 @@ def test_tiny_training_checkpoints_and_resumes(tmp_path):
     assert set(acts) == set(env.agents)
 
 
+def test_validation_keeps_the_best_point_and_never_changes_training(tmp_path):
+    from baselines.cadrl_train import train
+
+    tiny = ("name: cadrl_tiny\nmethod: cadrl\n"
+            "env: {fov_deg: 360.0, num_humans: 4, num_robots: 2, action_mode: direct, time_limit: 10.0}\n"
+            "cadrl: {il_episodes: 3, il_epochs: 2, rl_episodes: 5, train_batches: 3, batch_size: 16,\n"
+            "        log_interval: 1, target_update_interval: 2, epsilon_decay: 2, capacity: 2000%s}\n")
+    plain, validated = tmp_path / "plain.yaml", tmp_path / "validated.yaml"
+    plain.write_text(tiny % "")
+    validated.write_text(tiny % ", validation_interval: 2, validation_episodes: 6")
+    train(str(plain), tmp_path / "a", log=None)
+    train(str(validated), tmp_path / "b", log=None)
+    a = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=False)
+    b = torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)
+    assert a["env_steps"] == b["env_steps"]
+    assert all(torch.equal(a["model"][k], b["model"][k]) for k in a["model"])
+    assert not (tmp_path / "a" / "best.pt").exists() and not (tmp_path / "a" / "validation.csv").exists()
+    rows = _rows(tmp_path / "b" / "validation.csv")
+    assert [r["episode"] for r in rows] == ["0", "2", "4", "5"]  # imitation network, every 2, the end
+    keys = [(float(r["success_rate"]), float(r["robot_goal_rate"])) for r in rows]
+    best_i = max(i for i, k in enumerate(keys) if k == max(keys))  # ties go to the later point
+    assert [r["best"] for r in rows][best_i] == "1"
+    best = torch.load(tmp_path / "b" / "best.pt", weights_only=False)
+    assert best["rl_episode"] == int(rows[best_i]["episode"]) == b["best_episode"]
+    assert b["best_key"] == list(keys[best_i]) and b["validated"] == 5
+    # best.pt is a policy file like the last checkpoint
+    assert load_policy(tmp_path / "b" / "best.pt", make_env(action_mode="direct").cfg).name == "cadrl"
+    # a resume with a larger target validates on, without repeating a point
+    train(str(validated), tmp_path / "b", episodes=6, log=None)
+    assert [r["episode"] for r in _rows(tmp_path / "b" / "validation.csv")] == ["0", "2", "4", "5", "6"]
+    # best.pt lost: restored from the checkpoint when that is the best point (a run killed between
+    # the two writes), refused when the checkpoint is past it (never silently replaced)
+    (tmp_path / "b" / "best.pt").unlink()
+    if torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)["best_episode"] == 6:
+        train(str(validated), tmp_path / "b", episodes=6, log=None)
+        assert torch.load(tmp_path / "b" / "best.pt", weights_only=False)["rl_episode"] == 6
+    else:
+        with pytest.raises(ValueError, match="best validation point"):
+            train(str(validated), tmp_path / "b", episodes=7, log=None)
+
+
 def test_load_policy_errors(tmp_path):
     cfg = make_env(action_mode="direct").cfg
     with pytest.raises(ValueError, match="does not exist"):

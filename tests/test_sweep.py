@@ -178,6 +178,23 @@ def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path):
     assert (trained / "final" / "policy.zip").exists() and not (trained / "best").exists()
 
 
+def test_a_cadrl_cell_evaluates_its_best_point_or_says_what_is_missing(tmp_path):
+    from mrsan.sweep.cell import CellFailed, _cadrl_episode, _checkpoint
+
+    train_dir = tmp_path / "train"
+    train_dir.mkdir()
+    (train_dir / "checkpoint.pt").write_bytes(b"")
+    assert _checkpoint(train_dir, "cadrl", "final") == train_dir / "checkpoint.pt"
+    with pytest.raises(CellFailed, match=r"no CADRL policy best\.pt .*cadrl\.validation_interval"):
+        _checkpoint(train_dir, "cadrl", "best")
+    import torch
+
+    torch.save({"kind": "mrsan-cadrl", "rl_episode": 120, "model": {}, "cadrl_config": {}, "env_config": {}},
+               train_dir / "best.pt")
+    assert _checkpoint(train_dir, "cadrl", "best") == train_dir / "best.pt"
+    assert _cadrl_episode(train_dir, "best") == 120
+
+
 def test_a_curriculum_cell_waits_for_its_source_and_starts_from_its_evaluated_policy(tmp_path):
     from mrsan.sweep.run import run_sweep
 

@@ -259,6 +259,8 @@ def main(argv: list[str] | None = None) -> int:
         if cell.method != "cadrl":
             meta = json.loads((_checkpoint(out / "train", cell.method, cell.policy) / "policy.json").read_text())
             done.update(policy=cell.policy, policy_env_steps=meta["env_steps"])
+        else:
+            done.update(policy=cell.policy, policy_rl_episode=_cadrl_episode(out / "train", cell.policy))
         if args.ship:
             done["shipped"] = ship_policy(cell, out, Path(args.ship))
         write_json(out / DONE_FILE, done)
@@ -284,17 +286,27 @@ def _set_aside_unresumable(train_dir: Path, method: str) -> None:
 
 
 def _checkpoint(train_dir: Path, method: str, policy: str = "final") -> Path:
-    """The trained policy of a run folder: CADRL's ``.pt``; a learned run's ``final/`` or ``best/``."""
+    """The trained policy of a run folder: CADRL's ``best.pt`` or last ``checkpoint.pt``; a learned
+    run's ``best/`` or ``final/``."""
     if method != "cadrl":
         folder = train_dir / policy
         if not (folder / "policy.zip").is_file():
             raise CellFailed(f"{train_dir} has no {policy}/policy.zip (a run trained before train.keep_best "
                              "has no best/: retrain it, or set `policy: final` in the grid file)")
         return folder
-    found = sorted(train_dir.glob("*.pt"))
-    if not found:
-        raise CellFailed(f"{train_dir} has no CADRL policy (.pt) after training")
-    return found[0]
+    path = train_dir / ("best.pt" if policy == "best" else "checkpoint.pt")
+    if not path.is_file():
+        hint = (" (CADRL keeps a best point only with cadrl.validation_interval > 0 in its experiment file; "
+                "or set `policy: final` in the grid file)" if policy == "best" else "")
+        raise CellFailed(f"{train_dir} has no CADRL policy {path.name} after training{hint}")
+    return path
+
+
+def _cadrl_episode(train_dir: Path, policy: str) -> int:
+    """The RL episode of a CADRL run's evaluated network (0: the imitation network)."""
+    from baselines.cadrl import read_checkpoint
+
+    return int(read_checkpoint(_checkpoint(train_dir, "cadrl", policy))["rl_episode"])
 
 
 def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
@@ -305,7 +317,7 @@ def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
     suffix = "" if cell.seed == 0 else f"_s{cell.seed}"
     ship.mkdir(parents=True, exist_ok=True)
     if cell.method == "cadrl":
-        src = _checkpoint(folder / "train", "cadrl")
+        src = _checkpoint(folder / "train", "cadrl", cell.policy)
         dst = ship / f"{stem}_{cell.config}{suffix}.pt"
         shutil.copy2(src, dst)
     else:
