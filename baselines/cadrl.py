@@ -114,8 +114,8 @@ class CADRLConfig:
     # --- best-point selection (ours; the learned methods' rule, mrsan/marl/callbacks.py): every
     # ``validation_interval`` RL episodes (and after imitation) the greedy network plays the first
     # ``validation_episodes`` cases of the config's validation suite (disjoint from the test
-    # suite); the best point by (team success, robot goal rate), ties to the later, is kept as
-    # best.pt. 0 = no validation (only the last network exists).
+    # suite); the best point by (team success, robot goal rate, minus the closest approach to the
+    # goal), ties to the later, is kept as best.pt. 0 = no validation (only the last network).
     validation_interval: int = 0
     validation_episodes: int = 64
     # --- bookkeeping (ours) ---

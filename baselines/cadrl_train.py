@@ -23,8 +23,8 @@ imitation learning on ORCA demonstrations, then deep V-learning with ε-greedy e
 3. **Best point (ours, optional).** With ``validation_interval`` > 0 the greedy network plays
    ``validation_episodes`` cases of the config's validation suite after imitation and every
    ``validation_interval`` RL episodes (``validation.csv``); the best point by (team success,
-   robot goal rate), ties to the later, is copied to ``best.pt``, the rule the learned
-   methods' best policy follows. Validation never changes training: its episodes come from
+   robot goal rate), the rule the learned methods' best policy follows, then by progress
+   (closest approach to the goal), ties to the later, is copied to ``best.pt``. Validation never changes training: its episodes come from
    their own seed range and draw no random numbers.
 
 Multi-robot: parameter sharing (one network for all robots) and experience from every robot.
@@ -80,8 +80,8 @@ from mrsan.typed_config import to_dict
 
 CSV_FIELDS = ("phase", "episode", "env_steps", "wall_s", "epsilon", "episodes", "success_rate",
               "collision_rate", "timeout_rate", "mean_return", "loss", "memory")
-VALIDATION_FIELDS = ("episode", "env_steps", "wall_s", "success_rate", "robot_goal_rate", "collision_rate",
-                     "timeout_rate", "best")
+VALIDATION_FIELDS = ("episode", "env_steps", "wall_s", "success_rate", "robot_goal_rate",
+                     "closest_goal_distance", "collision_rate", "timeout_rate", "best")
 # config keys that may change between a run and its resumption
 RESUMABLE_KEYS = ("rl_episodes", "log_interval", "checkpoint_minutes", "resume_refill_episodes")
 PHASE_IL, PHASE_RL, PHASE_REFILL = 1, 2, 3
@@ -283,15 +283,24 @@ def rl_samples(ep: dict, gamma_bar: float, target: torch.nn.Module, scale: float
 
 def validation_metrics(policy: CADRLPolicy, env_cfg: EnvConfig, seeds: list[int]) -> dict[str, float]:
     """The greedy policy on ``seeds``, all episodes stepped together: the joint outcome rates
-    (SPEC §7) and the fraction of robots at their goal at the end."""
+    (SPEC §7), the fraction of robots at their goal at the end and each robot's closest
+    approach to its goal (m, mean; 0 once reached)."""
     world, _, _ = play_batch(env_cfg, seeds, policy.act_batch)
     outcomes = [episode_outcome(world.episode.collision[e], bool(world.robots.reached[e].all()))
                 for e in range(len(seeds))]
     n = max(len(outcomes), 1)
     return {"success_rate": sum(o == "success" for o in outcomes) / n,
             "robot_goal_rate": float(world.robots.reached.mean()),
+            "closest_goal_distance": float(np.where(world.robots.reached, 0.0, world.closest_goal_distance).mean()),
             "collision_rate": sum(o.startswith("collision") for o in outcomes) / n,
             "timeout_rate": sum(o == "timeout" for o in outcomes) / n}
+
+
+def validation_key(metrics: dict[str, float]) -> list[float]:
+    """Larger is better: the learned methods' key (team success, robot goal rate), then progress
+    (minus the closest approach to the goal), which still ranks networks whose every team
+    episode ends in a collision before any robot arrives (CADRL at 90°)."""
+    return [metrics["success_rate"], metrics["robot_goal_rate"], -metrics["closest_goal_distance"]]
 
 
 def episode_return(ep: dict, gamma_bar: float) -> float:
@@ -505,7 +514,7 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
         if not cfg.validation_interval or not due or state["validated"] == episode:
             return
         metrics = validation_metrics(policy, env_cfg, val_seeds)
-        key = [metrics["success_rate"], metrics["robot_goal_rate"]]
+        key = validation_key(metrics)
         best = state["best_key"] is None or key >= list(state["best_key"])
         if best:
             state["best_key"], state["best_episode"] = key, episode

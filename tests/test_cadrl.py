@@ -211,12 +211,13 @@ def test_validation_keeps_the_best_point_and_never_changes_training(tmp_path):
     assert not (tmp_path / "a" / "best.pt").exists() and not (tmp_path / "a" / "validation.csv").exists()
     rows = _rows(tmp_path / "b" / "validation.csv")
     assert [r["episode"] for r in rows] == ["0", "2", "4", "5"]  # imitation network, every 2, the end
-    keys = [(float(r["success_rate"]), float(r["robot_goal_rate"])) for r in rows]
+    keys = [(float(r["success_rate"]), float(r["robot_goal_rate"]), -float(r["closest_goal_distance"]))
+            for r in rows]
     best_i = max(i for i, k in enumerate(keys) if k == max(keys))  # ties go to the later point
     assert [r["best"] for r in rows][best_i] == "1"
     best = torch.load(tmp_path / "b" / "best.pt", weights_only=False)
     assert best["rl_episode"] == int(rows[best_i]["episode"]) == b["best_episode"]
-    assert b["best_key"] == list(keys[best_i]) and b["validated"] == 5
+    assert b["best_key"] == pytest.approx(list(keys[best_i]), rel=1e-5) and b["validated"] == 5
     # best.pt is a policy file like the last checkpoint
     assert load_policy(tmp_path / "b" / "best.pt", make_env(action_mode="direct").cfg).name == "cadrl"
     # a resume with a larger target validates on, without repeating a point
