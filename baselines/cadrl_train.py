@@ -24,8 +24,9 @@ imitation learning on ORCA demonstrations, then deep V-learning with ε-greedy e
    ``validation_episodes`` cases of the config's validation suite after imitation and every
    ``validation_interval`` RL episodes (``validation.csv``); the best point by (team success,
    robot goal rate), the rule the learned methods' best policy follows, then by progress
-   (closest approach to the goal), ties to the later, is copied to ``best.pt``. Validation never changes training: its episodes come from
-   their own seed range and draw no random numbers.
+   (closest approach to the goal), ties to the later, is copied to ``best.pt``. Validation
+   never changes training: its episodes come from their own seed range and draw no random
+   numbers.
 
 Multi-robot: parameter sharing (one network for all robots) and experience from every robot.
 A state with several neighbours is stored as all its visible pairs; its value is the min over
