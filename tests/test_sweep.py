@@ -178,6 +178,27 @@ def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path):
     assert (trained / "final" / "policy.zip").exists() and not (trained / "best").exists()
 
 
+def test_an_interrupted_or_failed_cell_says_so_in_one_line(tmp_path, monkeypatch, capsys):
+    import mrsan.cli
+    from mrsan.sweep.cell import INTERRUPTED, main, prepare
+
+    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0])
+    cell = expand(load_grid(grid), grid)[0]
+    folder = tmp_path / "s" / cell.name
+    prepare(cell, folder)
+    monkeypatch.setattr(mrsan.cli, "main", lambda argv: INTERRUPTED)  # `mrsan train` interrupted
+    assert main([str(folder)]) == INTERRUPTED
+    assert "interrupted; everything written so far is kept" in capsys.readouterr().err
+    assert not (folder / "done.json").exists() and not (folder / "lock").exists()
+    # a cell that cannot start fails with one line, no traceback (the child process's stderr is cell.log)
+    folder.joinpath("cell.json").write_text(folder.joinpath("cell.json").read_text().replace(
+        '"init_from": null', '"init_from": "missing_s0"'))
+    run = subprocess.run([sys.executable, "-m", "mrsan.sweep.cell", str(folder)], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 1 and "Traceback" not in run.stderr, run.stderr
+    assert run.stderr.strip().splitlines()[-1].startswith("cell failed: ") and "missing_s0" in run.stderr
+
+
 def test_a_cadrl_cell_evaluates_its_best_point_or_says_what_is_missing(tmp_path):
     from mrsan.sweep.cell import CellFailed, _cadrl_episode, _checkpoint
 

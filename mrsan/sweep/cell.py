@@ -244,14 +244,14 @@ def main(argv: list[str] | None = None) -> int:
         _set_aside_unresumable(out / "train", cell.method)
         train = ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
                  "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
-        if cli(train):
-            raise CellFailed(f"mrsan {' '.join(train)} failed")
+        if _interrupted(cli(train), train, cell):
+            return INTERRUPTED
         (out / "eval" / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
         evaluate = ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
                     str(_checkpoint(out / "train", cell.method, cell.policy)), "--episodes", str(cell.eval_episodes),
                     "--workers", "1", "--out", str(out / "eval")]
-        if cli(evaluate):
-            raise CellFailed(f"mrsan {' '.join(evaluate)} failed")
+        if _interrupted(cli(evaluate), evaluate, cell):
+            return INTERRUPTED
         summary = json.loads((out / "eval" / "summary.json").read_text())
         done = {"name": cell.name, "success_rate": summary["metrics"]["success_rate"]["value"],
                 "env_steps": env_steps_done(out), "wall_s": round(time.time() - started, 1),
@@ -268,6 +268,20 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         (out / LOCK_FILE).unlink(missing_ok=True)
     return 0
+
+
+INTERRUPTED = 130  # the exit status of an interrupted ``mrsan`` command (SIGINT / SIGTERM)
+
+
+def _interrupted(status: int, command: list[str], cell: Cell) -> bool:
+    """True (after saying so) when a ``mrsan`` command was interrupted; a failure raises."""
+    if status == INTERRUPTED:
+        print(f"{cell.name}: interrupted; everything written so far is kept, and the same sweep command "
+              "resumes it", file=sys.stderr)
+        return True
+    if status:
+        raise CellFailed(f"mrsan {' '.join(command)} failed (exit status {status})")
+    return False
 
 
 def _set_aside_unresumable(train_dir: Path, method: str) -> None:
@@ -351,4 +365,8 @@ def cell_args(cell: Cell) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except CellFailed as err:  # one line for cell.log / error.txt, no traceback
+        print(f"cell failed: {err}", file=sys.stderr)
+        sys.exit(1)
