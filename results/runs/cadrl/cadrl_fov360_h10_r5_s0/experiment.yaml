@@ -31,6 +31,8 @@ cadrl:
   epsilon_decay: 240
   reward: crowdnav
   value_scale: 1.0
+  validation_interval: 60
+  validation_episodes: 64
   log_interval: 10
   checkpoint_minutes: 3.0
   resume_refill_episodes: 10
