@@ -511,8 +511,9 @@ def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes:
         at the end of training), record it, checkpoint, and copy the checkpoint to best.pt on a
         new best."""
         episode = state["rl_episode"]
-        due = last or episode % max(cfg.validation_interval, 1) == 0
-        if not cfg.validation_interval or not due or state["validated"] == episode:
+        if not cfg.validation_interval or state["validated"] == episode:
+            return
+        if not last and episode % cfg.validation_interval:
             return
         metrics = validation_metrics(policy, env_cfg, val_seeds)
         key = validation_key(metrics)
