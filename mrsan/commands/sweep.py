@@ -1,10 +1,12 @@
 """``mrsan sweep GRID.yaml [--backend local|ray] [--address ADDR] [--max-parallel K] [--seeds S]
-[--methods M] [--configs C] [--retrain-stale]``: a grid of runs (or the part of it that ``--methods``/``--configs`` name).
+[--methods M] [--configs C] [--retrain-stale] [--status]``: a grid of runs (or the part of it that ``--methods``/``--configs`` name).
 
 Every cell of the grid file (methods × configurations × seeds × hyperparameter lists, see
 :mod:`mrsan.sweep.grid`) is one ``mrsan train`` run followed by its ``mrsan eval`` on the
 test suite, in ``<out>/<cell>/``. Rerunning the command skips finished cells and resumes the
-others. Read the results with ``mrsan table OUT`` and ``mrsan plot curves OUT``.
+others. Read the results with ``mrsan table OUT`` and ``mrsan plot curves OUT``; ``--status``
+trains nothing and writes every run's state, budget, evaluated point, test success and wall
+time to ``OUT/runs.md`` and ``OUT/runs.csv`` (:mod:`mrsan.sweep.report`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--retrain-stale", action="store_true",
                    help="done cells trained with other settings than the grid's now (an edited config file): "
                         "rename them <cell>.stale-<time> and retrain them (default: refuse, saying which)")
+    p.add_argument("--status", action="store_true",
+                   help="train nothing: write every run's state, env steps, evaluated point, test success and "
+                        "wall time to <out>/runs.md and runs.csv, and print it")
 
 
 def _seeds(text: str | None) -> list[int] | None:
@@ -51,6 +56,12 @@ def _names(text: str | None) -> list[str] | None:
 def run(args: argparse.Namespace) -> int:
     from mrsan.sweep.run import run_sweep, sweep_folder
 
+    if args.status:
+        from mrsan.sweep.report import write_report
+
+        md, csv_path, text = write_report(sweep_folder(args.grid, args.out))
+        print(text + f"wrote {md}, {csv_path}")
+        return 0
     if args.max_parallel is not None and args.max_parallel < 1:
         raise ValueError(f"--max-parallel {args.max_parallel} must be >= 1")
     if args.retries < 0:

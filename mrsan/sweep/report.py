@@ -1,0 +1,119 @@
+"""Every run of a sweep folder in one table: its state, budget, evaluated point, test result and wall time.
+
+``mrsan sweep GRID --out DIR --status`` writes it as ``DIR/runs.md`` and ``DIR/runs.csv``
+(and prints the Markdown): one row per cell of ``sweep.json``, done or not, read from what
+the cell left on disk — ``done.json`` (test success, evaluated point), the training run's
+``run.json`` (wall seconds summed over its resumed segments) or, part-way, its last
+checkpoint's state, CADRL's ``progress.csv``, and the env steps trained so far.
+Nothing is trained or evaluated.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+from mrsan.sweep.cell import DONE_FILE, ERROR_FILE, env_steps_done, holder, is_done
+
+COLUMNS = ("cell", "method", "config", "seed", "state", "starts_from", "env_steps", "budget",
+           "evaluated_point", "test_success_pct", "train_wall_min", "segments", "hosts")
+
+
+def _json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _cadrl_wall_s(train: Path) -> float | None:
+    """CADRL's wall seconds so far: the last row of its progress log (cumulative over resumes)."""
+    try:
+        rows = list(csv.DictReader((train / "progress.csv").open()))
+        return float(rows[-1]["wall_s"]) if rows else None
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+STATES = ("done", "running", "part-way", "pending", "failed")
+
+
+def _state(folder: Path, env_steps: int) -> str:
+    if is_done(folder):
+        return "done"
+    if holder(folder) is not None:
+        return "running"
+    if (folder / ERROR_FILE).is_file():
+        return "failed"
+    return "part-way" if env_steps > 0 else "pending"
+
+
+def cell_row(name: str, cell: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """One cell's row (see COLUMNS); missing facts are None."""
+    env_steps = env_steps_done(folder)
+    done = _json(folder / DONE_FILE)
+    run = _json(folder / "train" / "run.json")
+    segments = run.get("segments") or []
+    if cell.get("method") == "cadrl":
+        wall_s = _cadrl_wall_s(folder / "train")
+        point = f"RL episode {done['policy_rl_episode']}" if "policy_rl_episode" in done else None
+    else:  # a finished segment writes run.json; a checkpoint part-way through one, last_state.json
+        wall_s = run.get("wall_s", _json(folder / "train" / "checkpoints" / "last_state.json").get("wall_s"))
+        point = f"{done['policy_env_steps']:.3g} env steps" if "policy_env_steps" in done else None
+    if point is not None and done.get("policy"):
+        point = f"{done['policy']}: {point}"
+    hosts = sorted({s.get("host") for s in segments if s.get("host")} | ({done["host"]} if done.get("host") else set()))
+    success = done.get("success_rate")
+    return {
+        "cell": name, "method": cell.get("method"), "config": cell.get("config"), "seed": cell.get("seed"),
+        "state": _state(folder, env_steps), "starts_from": cell.get("init_from"),
+        "env_steps": env_steps or None, "budget": cell.get("env_steps"), "evaluated_point": point,
+        "test_success_pct": None if success is None else round(100 * float(success), 1),
+        "train_wall_min": None if wall_s is None else round(float(wall_s) / 60, 1),
+        "segments": len(segments) or None, "hosts": ", ".join(hosts) or None,
+    }
+
+
+def runs_report(root: str | Path) -> list[dict[str, Any]]:
+    """The rows of every cell in the sweep folder ``root``, in the order of its ``sweep.json``."""
+    root = Path(root)
+    try:
+        cells = json.loads((root / "sweep.json").read_text())["cells"]
+    except (OSError, ValueError, KeyError):
+        raise FileNotFoundError(f"{root} has no readable sweep.json; is it a `mrsan sweep` folder?") from None
+    return [cell_row(name, cell, root / name) for name, cell in cells.items()]
+
+
+def _cell_text(value: Any) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, int) and not isinstance(value, bool) and value >= 10_000:
+        return f"{value:.3g}"
+    return str(value)
+
+
+def to_markdown(rows: list[dict[str, Any]]) -> str:
+    states = [r["state"] for r in rows]
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(_cell_text(r[c]) for c in COLUMNS) + " |" for r in rows]
+    summary = ", ".join(f"{states.count(s)} {s}" for s in STATES if s in states)
+    return (f"{len(rows)} cells: {summary}. env_steps: trained so far; train_wall_min: wall minutes "
+            "of training summed over resumed segments (other runs may have shared the cores).\n\n"
+            + "\n".join(lines) + "\n")
+
+
+def write_report(root: str | Path) -> tuple[Path, Path, str]:
+    """Write ``runs.md`` and ``runs.csv`` into the sweep folder; returns their paths and the Markdown."""
+    root = Path(root)
+    rows = runs_report(root)
+    text = to_markdown(rows)
+    md, csv_path = root / "runs.md", root / "runs.csv"
+    md.write_text(text)
+    with csv_path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows({c: ("" if r[c] is None else r[c]) for c in COLUMNS} for r in rows)
+    return md, csv_path, text

@@ -1,0 +1,82 @@
+"""`mrsan sweep --status`: every run's state, budget, evaluated point, test result and wall time."""
+
+import json
+import os
+import socket
+from pathlib import Path
+
+import pytest
+
+from mrsan.cli import main as cli
+from mrsan.sweep.report import runs_report, write_report
+
+
+def _write(path: Path, data) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(data if isinstance(data, str) else json.dumps(data))
+
+
+def _sweep(root: Path) -> Path:
+    cells = {
+        "samarl_a_s0": {"method": "samarl", "config": "a", "seed": 0, "env_steps": 500000, "init_from": None},
+        "samarl_b_s0": {"method": "samarl", "config": "b", "seed": 0, "env_steps": 500000,
+                        "init_from": "samarl_a_s0"},
+        "samarl_a_s1": {"method": "samarl", "config": "a", "seed": 1, "env_steps": 500000, "init_from": None},
+        "samarl_b_s1": {"method": "samarl", "config": "b", "seed": 1, "env_steps": 500000, "init_from": None},
+        "samarl_c_s0": {"method": "samarl", "config": "c", "seed": 0, "env_steps": 500000, "init_from": None},
+        "cadrl_a_s0": {"method": "cadrl", "config": "a", "seed": 0, "env_steps": None, "init_from": None},
+    }
+    _write(root / "sweep.json", {"grid": "g.yaml", "name": "g", "cells": cells})
+    done = root / "samarl_a_s0"  # finished after one resume: wall summed over both segments
+    _write(done / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.648}}})
+    _write(done / "done.json", {"success_rate": 0.648, "env_steps": 500435, "host": "vm", "policy": "best",
+                                "policy_env_steps": 356000})
+    _write(done / "train" / "run.json", {"wall_s": 5400.0, "segments": [{}, {}], "env_steps": 500435})
+    _write(done / "train" / "curve.csv", "env_steps,wall_s\n500435,5400\n")
+    part = root / "samarl_b_s0"  # checkpointed part-way, nobody running it
+    _write(part / "train" / "checkpoints" / "last_state.json", {"env_steps": 119008, "wall_s": 1800.0})
+    _write(root / "samarl_a_s1" / "error.txt", "cell failed: boom\n")
+    _write(root / "samarl_c_s0" / "lock", f"{os.getpid()} {socket.gethostname()}\n")  # a live holder
+    cadrl = root / "cadrl_a_s0"
+    _write(cadrl / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.05}}})
+    _write(cadrl / "done.json", {"success_rate": 0.05, "host": "vm", "policy": "best", "policy_rl_episode": 60})
+    _write(cadrl / "train" / "progress.csv", "phase,episode,env_steps,wall_s\nil,0,51170,900\nrl,600,73100,1944\n")
+    return root
+
+
+def test_every_cell_gets_its_state_point_result_and_wall_time(tmp_path):
+    rows = {r["cell"]: r for r in runs_report(_sweep(tmp_path))}
+    assert list(rows) == ["samarl_a_s0", "samarl_b_s0", "samarl_a_s1", "samarl_b_s1", "samarl_c_s0", "cadrl_a_s0"]
+    done = rows["samarl_a_s0"]
+    assert (done["state"], done["env_steps"], done["evaluated_point"], done["test_success_pct"],
+            done["train_wall_min"], done["segments"], done["hosts"]) == (
+        "done", 500435, "best: 3.56e+05 env steps", 64.8, 90.0, 2, "vm")
+    part = rows["samarl_b_s0"]
+    assert (part["state"], part["env_steps"], part["train_wall_min"], part["starts_from"],
+            part["test_success_pct"]) == ("part-way", 119008, 30.0, "samarl_a_s0", None)
+    assert rows["samarl_a_s1"]["state"] == "failed"
+    assert rows["samarl_b_s1"]["state"] == "pending" and rows["samarl_b_s1"]["env_steps"] is None
+    assert rows["samarl_c_s0"]["state"] == "running"
+    cadrl = rows["cadrl_a_s0"]
+    assert (cadrl["state"], cadrl["env_steps"], cadrl["evaluated_point"], cadrl["train_wall_min"]) == (
+        "done", 73100, "best: RL episode 60", 32.4)
+
+
+def test_status_writes_runs_md_and_csv_and_trains_nothing(tmp_path, capsys):
+    root = _sweep(tmp_path / "sweep")
+    before = sorted(p.relative_to(root) for p in root.rglob("*"))
+    assert cli(["sweep", "grid-not-read.yaml", "--out", str(root), "--status"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("6 cells: 2 done, 1 running, 1 part-way, 1 pending, 1 failed.")
+    assert "| samarl_b_s0 | samarl | b | 0 | part-way | samarl_a_s0 | 1.19e+05 | 5e+05 |" in out
+    after = sorted(p.relative_to(root) for p in root.rglob("*"))
+    assert sorted(set(after) - set(before)) == [Path("runs.csv"), Path("runs.md")]
+    csv_lines = (root / "runs.csv").read_text().splitlines()
+    assert csv_lines[0].startswith("cell,method,config,seed,state") and len(csv_lines) == 7
+    md, _, text = write_report(root)
+    assert md.read_text() == text
+
+
+def test_status_of_a_folder_that_is_no_sweep_says_so(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no readable sweep.json"):
+        runs_report(tmp_path)
