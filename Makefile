@@ -62,12 +62,15 @@ finals: install
 
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
-# second seed. Finished policies land in results/checkpoints/, run folders in results/runs/.
+# second seed. Finished policies land in results/checkpoints/, run folders in results/runs/,
+# and every run's state, budget and wall time in results/runs/{cadrl,table1}/runs.md.
 # On a cluster: add SWEEP_FLAGS="--backend ray --address auto" (README, "Scaling out").
 SEEDS ?= 0
 reproduce: install
 	$(BIN)/mrsan sweep configs/sweeps/cadrl.yaml --seeds "$(SEEDS)" --out results/runs/cadrl $(SWEEP_FLAGS)
 	$(BIN)/mrsan sweep configs/sweeps/table1.yaml --seeds "$(SEEDS)" --out results/runs/table1 $(SWEEP_FLAGS)
+	$(BIN)/mrsan sweep configs/sweeps/cadrl.yaml --out results/runs/cadrl --status > /dev/null
+	$(BIN)/mrsan sweep configs/sweeps/table1.yaml --out results/runs/table1 --status > /dev/null
 	$(BIN)/mrsan table1
 
 bench: install
