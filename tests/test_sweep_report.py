@@ -71,6 +71,11 @@ def test_status_writes_runs_md_and_csv_and_trains_nothing(tmp_path, capsys):
     assert "| samarl_b_s0 | samarl | b | 0 | part-way | samarl_a_s0 | 1.19e+05 | 5e+05 |" in out
     after = sorted(p.relative_to(root) for p in root.rglob("*"))
     assert sorted(set(after) - set(before)) == [Path("runs.csv"), Path("runs.md")]
+    assert "| method | config | seed 0 | seed 1 |" in out
+    assert "| samarl | a | 64.8 % (90 min) | failed |" in out
+    assert "| samarl | b | part-way, 1.19e+05 env steps | — |" in out
+    assert "| samarl | c | running, 0 env steps |  |" in out  # no seed-1 cell in the grid
+    assert "| cadrl | a | 5.0 % (32 min) |  |" in out
     csv_lines = (root / "runs.csv").read_text().splitlines()
     assert csv_lines[0].startswith("cell,method,config,seed,state") and len(csv_lines) == 7
     md, _, text = write_report(root)

@@ -1,7 +1,9 @@
 """Every run of a sweep folder in one table: its state, budget, evaluated point, test result and wall time.
 
 ``mrsan sweep GRID --out DIR --status`` writes it as ``DIR/runs.md`` and ``DIR/runs.csv``
-(and prints the Markdown): one row per cell of ``sweep.json``, done or not, read from what
+(and prints the Markdown): first one line per (method, configuration) with a column per
+seed (test success and training minutes, or how far the run is), then one row per cell of
+``sweep.json`` with everything known about it, done or not, read from what
 the cell left on disk — ``done.json`` (test success, evaluated point), the training run's
 ``run.json`` (wall seconds summed over its resumed segments) or, part-way, its last
 checkpoint's state, CADRL's ``progress.csv``, and the env steps trained so far.
@@ -95,14 +97,38 @@ def _cell_text(value: Any) -> str:
     return str(value)
 
 
+def _seed_entry(row: dict[str, Any]) -> str:
+    if row["state"] == "done":
+        wall = "" if row["train_wall_min"] is None else f" ({row['train_wall_min']:.0f} min)"
+        return f"{_cell_text(row['test_success_pct'])} %{wall}"
+    if row["state"] in ("running", "part-way"):
+        return f"{row['state']}, {_cell_text(row['env_steps'] or 0)} env steps"
+    return "—" if row["state"] == "pending" else row["state"]
+
+
+def by_seed_markdown(rows: list[dict[str, Any]]) -> str:
+    """One line per (method, configuration), one column per seed: test success and training
+    minutes of a done run, how far a running or part-way one is."""
+    seeds = sorted({r["seed"] for r in rows if r["seed"] is not None})
+    lines = ["| method | config | " + " | ".join(f"seed {k}" for k in seeds) + " |",
+             "|---|---|" + "---|" * len(seeds)]
+    cells: dict[tuple[Any, Any], dict[Any, dict[str, Any]]] = {}
+    for r in rows:
+        cells.setdefault((r["method"], r["config"]), {})[r["seed"]] = r
+    for (method, config), by_seed in cells.items():
+        entries = [_seed_entry(by_seed[k]) if k in by_seed else "" for k in seeds]
+        lines.append(f"| {method} | {config} | " + " | ".join(entries) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def to_markdown(rows: list[dict[str, Any]]) -> str:
     states = [r["state"] for r in rows]
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(_cell_text(r[c]) for c in COLUMNS) + " |" for r in rows]
     summary = ", ".join(f"{states.count(s)} {s}" for s in STATES if s in states)
-    return (f"{len(rows)} cells: {summary}. env_steps: trained so far; train_wall_min: wall minutes "
-            "of training summed over resumed segments (other runs may have shared the cores).\n\n"
-            + "\n".join(lines) + "\n")
+    return (f"{len(rows)} cells: {summary}. Test success on the test suite of the evaluated point; "
+            "minutes: wall time of training summed over resumed segments (other runs may have shared "
+            "the cores).\n\n" + by_seed_markdown(rows) + "\n" + "\n".join(lines) + "\n")
 
 
 def write_report(root: str | Path) -> tuple[Path, Path, str]:
