@@ -48,6 +48,10 @@ diagnose: install
 	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5.json
 	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(JC)/samarl_fov90_h10_r3_s0/train/best/policy.zip \
 	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_curriculum.json
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
+	  --config configs/env/fov90_h10_r3.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r3_critic_st.json
+	$(BIN)/mrsan diagnose collisions --method samarl --checkpoint $(CK)/samarl_fov90_h10_r5.zip \
+	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5_critic_st.json
 
 # The last policy (end of the 5e5 budget) of every finished Table I grid cell on the same
 # 500 test cases, beside the best validation point that Table I evaluates (README, "Best point
