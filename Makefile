@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-360 finals demo clean-cache
+.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-360 study-srnn-critic finals demo clean-cache
 
 install: $(STAMP)
 
@@ -145,6 +145,13 @@ study-s3: install
 	$(S3) --seeds 3 --label curriculum-s1-critic-st $(FROM_S1)/samarl_S1_s0/best $(WARMUP) \
 	  --set "model.critic_kwargs={local_extractor: st_transformer}"
 	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10,curriculum-s1-critic-st
+
+# The fairness arm for SAMARL-SRNN (README, "What we would change next"): its 90 deg 10&3 cells
+# with a critic like SAMARL's (joint state + an SRNN of its own over the robot's view), the grid's
+# protocol, three seeds (~1 h of one core each); compare with results/runs/table1/samarl-srnn_fov90_h10_r3_s<K>.
+study-srnn-critic: install
+	$(BIN)/mrsan sweep configs/sweeps/srnn_critic.yaml --seeds 0,1,2 --out results/runs/srnn_critic
+	$(BIN)/mrsan sweep configs/sweeps/srnn_critic.yaml --out results/runs/srnn_critic --status
 
 # 360 deg 10&5 (Table I column 3): SAMARL with the critic-st critic, seeds 1 and 0, against the
 # joint-critic grid cells results/runs/table1_joint_critic/samarl_fov360_h10_r5_s<K> (same settings and seed, default

@@ -85,3 +85,14 @@ def test_status_writes_runs_md_and_csv_and_trains_nothing(tmp_path, capsys):
 def test_status_of_a_folder_that_is_no_sweep_says_so(tmp_path):
     with pytest.raises(FileNotFoundError, match="no readable sweep.json"):
         runs_report(tmp_path)
+
+
+@pytest.mark.parametrize("grid_file", sorted((Path(__file__).resolve().parents[1] / "configs" / "sweeps").glob("*.yaml")),
+                         ids=lambda p: p.name)
+def test_every_committed_grid_file_expands_into_valid_cell_experiments(grid_file, tmp_path):
+    from mrsan.sweep.grid import expand, load_grid, write_cell
+
+    cells = expand(load_grid(grid_file), grid_file)
+    assert cells
+    for cell in cells:
+        write_cell(cell, tmp_path / cell.name)  # raises a ConfigError naming the bad key
