@@ -35,6 +35,7 @@ def _sweep(root: Path) -> Path:
     _write(done / "train" / "curve.csv", "env_steps,wall_s\n500435,5400\n")
     part = root / "samarl_b_s0"  # checkpointed part-way, nobody running it
     _write(part / "train" / "checkpoints" / "last_state.json", {"env_steps": 119008, "wall_s": 1800.0})
+    _write(part / "train" / "run.json", {"wall_s": 600.0, "segments": [{}]})  # its first segment's end
     _write(root / "samarl_a_s1" / "error.txt", "cell failed: boom\n")
     _write(root / "samarl_c_s0" / "lock", f"{os.getpid()} {socket.gethostname()}\n")  # a live holder
     cadrl = root / "cadrl_a_s0"

@@ -62,8 +62,11 @@ def cell_row(name: str, cell: dict[str, Any], folder: Path) -> dict[str, Any]:
     if cell.get("method") == "cadrl":
         wall_s = _cadrl_wall_s(folder / "train")
         point = f"RL episode {done['policy_rl_episode']}" if "policy_rl_episode" in done else None
-    else:  # a finished segment writes run.json; a checkpoint part-way through one, last_state.json
-        wall_s = run.get("wall_s", _json(folder / "train" / "checkpoints" / "last_state.json").get("wall_s"))
+    else:  # cumulative in both: run.json at the end of a segment, last_state.json at each checkpoint
+        walls = [w for w in (run.get("wall_s"),
+                             _json(folder / "train" / "checkpoints" / "last_state.json").get("wall_s"))
+                 if isinstance(w, (int, float))]
+        wall_s = max(walls) if walls else None
         point = f"{done['policy_env_steps']:.3g} env steps" if "policy_env_steps" in done else None
     if point is not None and done.get("policy"):
         point = f"{done['policy']}: {point}"
