@@ -43,7 +43,11 @@ def test_readme_table1_matches_results_table1():
 
 def test_readme_run_tables_match_the_sweeps_runs_md():
     readme = tables(_read("README.md"), RUNS_HEADER)
-    sweeps = [tables(_read("results", "runs", name, "runs.md"), RUNS_HEADER)[0] for name in ("table1", "cadrl")]
+    sweeps = []
+    for name in ("table1", "cadrl"):
+        found = tables(_read("results", "runs", name, "runs.md"), RUNS_HEADER)
+        assert found, f"results/runs/{name}/runs.md has no table starting with {RUNS_HEADER!r}"
+        sweeps.append(found[0])
     assert readme == sweeps, (
         "README.md's per-run tables differ from results/runs/table1/runs.md and results/runs/cadrl/runs.md "
         "(written by `mrsan sweep … --status`); copy them into the README")

@@ -16,7 +16,7 @@ def _write(path: Path, data) -> None:
     path.write_text(data if isinstance(data, str) else json.dumps(data))
 
 
-def _sweep(root: Path) -> Path:
+def _sweep(root: Path, with_odd: bool = False) -> Path:
     cells = {
         "samarl_a_s0": {"method": "samarl", "config": "a", "seed": 0, "env_steps": 500000, "init_from": None},
         "samarl_b_s0": {"method": "samarl", "config": "b", "seed": 0, "env_steps": 500000,
@@ -26,6 +26,13 @@ def _sweep(root: Path) -> Path:
         "samarl_c_s0": {"method": "samarl", "config": "c", "seed": 0, "env_steps": 500000, "init_from": None},
         "cadrl_a_s0": {"method": "cadrl", "config": "a", "seed": 0, "env_steps": None, "init_from": None},
     }
+    odd = {  # a hyperparameter variant of samarl on b; a CADRL run cut mid-line; a done.json with nulls
+        "samarl_b_lr-1e-3_s1": {"method": "samarl", "group": "samarl[lr=1e-3]", "config": "b", "seed": 1,
+                                "env_steps": 500000, "init_from": None},
+        "cadrl_b_s0": {"method": "cadrl", "config": "b", "seed": 0, "env_steps": None, "init_from": None},
+        "samarl_d_s0": {"method": "samarl", "config": "d", "seed": 0, "env_steps": 500000, "init_from": None},
+    }
+    cells.update(odd if with_odd else {})
     _write(root / "sweep.json", {"grid": "g.yaml", "name": "g", "cells": cells})
     done = root / "samarl_a_s0"  # finished after one resume: wall summed over both segments
     _write(done / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.648}}})
@@ -42,6 +49,13 @@ def _sweep(root: Path) -> Path:
     _write(cadrl / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.05}}})
     _write(cadrl / "done.json", {"success_rate": 0.05, "host": "vm", "policy": "best", "policy_rl_episode": 60})
     _write(cadrl / "train" / "progress.csv", "phase,episode,env_steps,wall_s\nil,0,51170,900\nrl,600,73100,1944\n")
+    _write(root / "samarl_a_s1" / "train" / "checkpoints" / "last_state.json", {"env_steps": 20000, "wall_s": 60.0})
+    if with_odd:
+        _write(root / "samarl_b_lr-1e-3_s1" / "train" / "checkpoints" / "last_state.json", {"env_steps": 30000})
+        _write(root / "cadrl_b_s0" / "train" / "progress.csv", "phase,episode,env_steps,wall_s\nil,0,51170,900\nrl,6")
+        nulls = root / "samarl_d_s0"
+        _write(nulls / "eval" / "summary.json", {"metrics": {"success_rate": {"value": None}}})
+        _write(nulls / "done.json", {"success_rate": None, "policy": "best", "policy_env_steps": None})
     return root
 
 
@@ -50,12 +64,12 @@ def test_every_cell_gets_its_state_point_result_and_wall_time(tmp_path):
     assert list(rows) == ["samarl_a_s0", "samarl_b_s0", "samarl_a_s1", "samarl_b_s1", "samarl_c_s0", "cadrl_a_s0"]
     done = rows["samarl_a_s0"]
     assert (done["state"], done["env_steps"], done["evaluated_point"], done["test_success_pct"],
-            done["train_wall_min"], done["segments"], done["hosts"]) == (
+            done["train_wall_min"], done["segments"], done["eval_host"]) == (
         "done", 500435, "best: 3.56e+05 env steps", 64.8, 90.0, 2, "vm")
     part = rows["samarl_b_s0"]
     assert (part["state"], part["env_steps"], part["train_wall_min"], part["starts_from"],
             part["test_success_pct"]) == ("part-way", 119008, 30.0, "samarl_a_s0", None)
-    assert rows["samarl_a_s1"]["state"] == "failed"
+    assert rows["samarl_a_s1"]["state"] == "failed" and rows["samarl_a_s1"]["env_steps"] == 20000
     assert rows["samarl_b_s1"]["state"] == "pending" and rows["samarl_b_s1"]["env_steps"] is None
     assert rows["samarl_c_s0"]["state"] == "running"
     cadrl = rows["cadrl_a_s0"]
@@ -73,7 +87,7 @@ def test_status_writes_runs_md_and_csv_and_trains_nothing(tmp_path, capsys):
     after = sorted(p.relative_to(root) for p in root.rglob("*"))
     assert sorted(set(after) - set(before)) == [Path("runs.csv"), Path("runs.md")]
     assert "| method | config | seed 0 | seed 1 |" in out
-    assert "| samarl | a | 64.8 % (90 min) | failed |" in out
+    assert "| samarl | a | 64.8 % (90 min) | failed, 2e+04 env steps |" in out
     assert "| samarl | b | part-way, 1.19e+05 env steps | — |" in out
     assert "| samarl | c | running, 0 env steps |  |" in out  # no seed-1 cell in the grid
     assert "| cadrl | a | 5.0 % (32 min) |  |" in out
@@ -97,3 +111,20 @@ def test_every_committed_grid_file_expands_into_valid_cell_experiments(grid_file
     assert cells
     for cell in cells:
         write_cell(cell, tmp_path / cell.name)  # raises a ConfigError naming the bad key
+
+
+def test_variants_cut_lines_and_nulls_are_reported_not_crashed_on(tmp_path):
+    root = _sweep(tmp_path, with_odd=True)
+    rows = {r["cell"]: r for r in runs_report(root)}
+    assert rows["cadrl_b_s0"]["train_wall_min"] == 15.0  # the last whole row of a log cut mid-line
+    assert (rows["samarl_d_s0"]["state"], rows["samarl_d_s0"]["evaluated_point"],
+            rows["samarl_d_s0"]["test_success_pct"]) == ("done", None, None)
+    _, _, text = write_report(root)
+    assert "| samarl | b | part-way, 1.19e+05 env steps | — |" in text  # the variant keeps a line of its own
+    assert "| samarl[lr=1e-3] | b |  | part-way, 3e+04 env steps |" in text
+
+
+def test_status_refuses_a_narrowed_grid(tmp_path, capsys):
+    root = _sweep(tmp_path / "sweep")
+    assert cli(["sweep", "g.yaml", "--out", str(root), "--status", "--seeds", "1"]) == 2
+    assert "--status reports every cell of the sweep folder; drop --seeds" in capsys.readouterr().err

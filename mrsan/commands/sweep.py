@@ -59,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
     if args.status:
         from mrsan.sweep.report import write_report
 
+        narrowed = [f for f in ("seeds", "methods", "configs") if getattr(args, f) is not None]
+        if narrowed:
+            raise ValueError(f"--status reports every cell of the sweep folder; drop --{narrowed[0]}")
+
         md, csv_path, text = write_report(sweep_folder(args.grid, args.out))
         print(text + f"wrote {md}, {csv_path}")
         return 0

@@ -4,7 +4,7 @@
 (and prints the Markdown): first one line per (method, configuration) with a column per
 seed (test success and training minutes, or how far the run is), then one row per cell of
 ``sweep.json`` with everything known about it, done or not, read from what
-the cell left on disk — ``done.json`` (test success, evaluated point), the training run's
+the cell left on disk — ``done.json`` (test success, evaluated point, the evaluating host), the training run's
 ``run.json`` (wall seconds summed over its resumed segments) or, part-way, its last
 checkpoint's state, CADRL's ``progress.csv``, and the env steps trained so far.
 Nothing is trained or evaluated.
@@ -20,7 +20,7 @@ from typing import Any
 from mrsan.sweep.cell import DONE_FILE, ERROR_FILE, env_steps_done, holder, is_done
 
 COLUMNS = ("cell", "method", "config", "seed", "state", "starts_from", "env_steps", "budget",
-           "evaluated_point", "test_success_pct", "train_wall_min", "segments", "hosts")
+           "evaluated_point", "test_success_pct", "train_wall_min", "segments", "eval_host")
 
 
 def _json(path: Path) -> dict[str, Any]:
@@ -31,13 +31,24 @@ def _json(path: Path) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
+def _number(value: Any) -> float | None:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
 def _cadrl_wall_s(train: Path) -> float | None:
-    """CADRL's wall seconds so far: the last row of its progress log (cumulative over resumes)."""
+    """CADRL's wall seconds so far: the last row of its progress log whose ``wall_s`` parses
+    (cumulative over resumes; a run being written may have left its last line cut short)."""
     try:
-        rows = list(csv.DictReader((train / "progress.csv").open()))
-        return float(rows[-1]["wall_s"]) if rows else None
-    except (OSError, KeyError, ValueError):
+        with (train / "progress.csv").open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError:
         return None
+    for row in reversed(rows):
+        try:
+            return float(row.get("wall_s"))
+        except (TypeError, ValueError):
+            continue
+    return None
 
 
 STATES = ("done", "running", "part-way", "pending", "failed")
@@ -61,24 +72,25 @@ def cell_row(name: str, cell: dict[str, Any], folder: Path) -> dict[str, Any]:
     segments = run.get("segments") or []
     if cell.get("method") == "cadrl":
         wall_s = _cadrl_wall_s(folder / "train")
-        point = f"RL episode {done['policy_rl_episode']}" if "policy_rl_episode" in done else None
+        episode = _number(done.get("policy_rl_episode"))
+        point = None if episode is None else f"RL episode {int(episode)}"
     else:  # cumulative in both: run.json at the end of a segment, last_state.json at each checkpoint
-        walls = [w for w in (run.get("wall_s"),
-                             _json(folder / "train" / "checkpoints" / "last_state.json").get("wall_s"))
-                 if isinstance(w, (int, float))]
+        walls = [w for w in (_number(run.get("wall_s")),
+                             _number(_json(folder / "train" / "checkpoints" / "last_state.json").get("wall_s")))
+                 if w is not None]
         wall_s = max(walls) if walls else None
-        point = f"{done['policy_env_steps']:.3g} env steps" if "policy_env_steps" in done else None
+        steps = _number(done.get("policy_env_steps"))
+        point = None if steps is None else f"{steps:.3g} env steps"
     if point is not None and done.get("policy"):
         point = f"{done['policy']}: {point}"
-    hosts = sorted({s.get("host") for s in segments if s.get("host")} | ({done["host"]} if done.get("host") else set()))
-    success = done.get("success_rate")
+    success = _number(done.get("success_rate"))
     return {
-        "cell": name, "method": cell.get("method"), "config": cell.get("config"), "seed": cell.get("seed"),
+        "cell": name, "group": cell.get("group") or cell.get("method"), "method": cell.get("method"), "config": cell.get("config"), "seed": cell.get("seed"),
         "state": _state(folder, env_steps), "starts_from": cell.get("init_from"),
         "env_steps": env_steps or None, "budget": cell.get("env_steps"), "evaluated_point": point,
         "test_success_pct": None if success is None else round(100 * float(success), 1),
         "train_wall_min": None if wall_s is None else round(float(wall_s) / 60, 1),
-        "segments": len(segments) or None, "hosts": ", ".join(hosts) or None,
+        "segments": len(segments) or None, "eval_host": done.get("host") or None,
     }
 
 
@@ -104,20 +116,20 @@ def _seed_entry(row: dict[str, Any]) -> str:
     if row["state"] == "done":
         wall = "" if row["train_wall_min"] is None else f" ({row['train_wall_min']:.0f} min)"
         return f"{_cell_text(row['test_success_pct'])} %{wall}"
-    if row["state"] in ("running", "part-way"):
+    if row["state"] in ("running", "part-way") or (row["state"] == "failed" and row["env_steps"]):
         return f"{row['state']}, {_cell_text(row['env_steps'] or 0)} env steps"
     return "—" if row["state"] == "pending" else row["state"]
 
 
 def by_seed_markdown(rows: list[dict[str, Any]]) -> str:
-    """One line per (method, configuration), one column per seed: test success and training
-    minutes of a done run, how far a running or part-way one is."""
+    """One line per (method or hyperparameter variant, configuration), one column per seed: test
+    success and training minutes of a done run, how far a running, part-way or failed one is."""
     seeds = sorted({r["seed"] for r in rows if r["seed"] is not None})
     lines = ["| method | config | " + " | ".join(f"seed {k}" for k in seeds) + " |",
              "|---|---|" + "---|" * len(seeds)]
     cells: dict[tuple[Any, Any], dict[Any, dict[str, Any]]] = {}
     for r in rows:
-        cells.setdefault((r["method"], r["config"]), {})[r["seed"]] = r
+        cells.setdefault((r["group"], r["config"]), {})[r["seed"]] = r
     for (method, config), by_seed in cells.items():
         entries = [_seed_entry(by_seed[k]) if k in by_seed else "" for k in seeds]
         lines.append(f"| {method} | {config} | " + " | ".join(entries) + " |")
@@ -142,7 +154,7 @@ def write_report(root: str | Path) -> tuple[Path, Path, str]:
     md, csv_path = root / "runs.md", root / "runs.csv"
     md.write_text(text)
     with csv_path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows({c: ("" if r[c] is None else r[c]) for c in COLUMNS} for r in rows)
     return md, csv_path, text
