@@ -67,7 +67,8 @@ finals: install
 # Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
 # second seed. Finished policies land in results/checkpoints/, run folders in results/runs/,
-# and every run's state, budget and wall time in results/runs/{cadrl,table1}/runs.md.
+# and every run's state, budget and wall time in results/runs/{cadrl,table1}/runs.md. The README
+# copies those tables and Table I; tests/test_readme.py fails until the new ones are copied in.
 # On a cluster: add SWEEP_FLAGS="--backend ray --address auto" (README, "Scaling out").
 SEEDS ?= 0
 reproduce: install
