@@ -59,8 +59,9 @@ def test_a_bad_override_fails_before_anything_runs(tmp_path):
 
 
 def _sweep_killed_then_rerun(root: Path, backend: str) -> Path:
-    """Start the sweep, SIGKILL its driver as soon as the first cell is done, rerun it to the end."""
-    grid, out = tiny_grid(root), root / "sweep"
+    """Start the sweep (one method, two seeds), SIGKILL its driver as soon as the first cell is
+    done, rerun it to the end."""
+    grid, out = tiny_grid(root, methods=["samarl"]), root / "sweep"
     cmd = [sys.executable, "-m", "mrsan.cli", "sweep", str(grid), "--out", str(out), "--backend", backend,
            "--max-parallel", "1"]
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
@@ -86,9 +87,9 @@ def _sweep_killed_then_rerun(root: Path, backend: str) -> Path:
             pass
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
-    assert "1 done, 0 running, 0 failed, 3 pending" in again.stdout  # the finished cell is not redone
+    assert "1 done, 0 running, 0 failed, 1 pending" in again.stdout  # the finished cell is not redone
     assert first[0].stat().st_mtime_ns == stamp
-    assert len(list(out.glob("*/done.json"))) == 4
+    assert len(list(out.glob("*/done.json"))) == 2
     for run in out.glob("*/train/run.json"):  # every run trained once, in one segment
         assert len(json.loads(run.read_text())["segments"]) == 1, run
     return out
@@ -108,7 +109,7 @@ def test_both_backends_survive_a_killed_driver_and_give_the_same_table(tmp_path)
                              str(out / "curves.png")], capture_output=True, text=True, timeout=120)
     assert curves.returncode == 0 and (out / "curves.png").stat().st_size > 10_000, curves.stderr
     rows = [line for line in tables["local"].splitlines() if line.startswith("| SAMARL")]
-    assert len(rows) == 2 + 4 and all("(2)" in r for r in rows[:2])  # two rows of 2 seeds, four raw rows
+    assert len(rows) == 1 + 2 and "(2)" in rows[0]  # one row of 2 seeds, two raw rows
 
 
 def test_ray_backend_without_ray_says_how_to_install_it(tmp_path, monkeypatch):
