@@ -34,6 +34,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+from mrsan.cli import INTERRUPTED
 from mrsan.run_info import write_json
 from mrsan.sweep.grid import Cell, write_cell
 
@@ -268,9 +269,6 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         (out / LOCK_FILE).unlink(missing_ok=True)
     return 0
-
-
-INTERRUPTED = 130  # the exit status of an interrupted ``mrsan`` command (SIGINT / SIGTERM)
 
 
 def _interrupted(status: int, command: list[str], cell: Cell) -> bool:
