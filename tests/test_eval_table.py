@@ -104,3 +104,34 @@ def test_the_same_seed_twice_keeps_the_later_folder_and_warns(tmp_path):
     assert [e.folder for e in t.seeds("samarl", "fov90_h10_r3")] == [str(b)]
     assert t.warnings == [f"samarl on fov90_h10_r3: {b} replaces {a}"]
     assert "| 70.0 / 93 |" in table_markdown(t)
+
+
+def test_welch_difference_by_hand():
+    from mrsan.eval.stats import welch_diff_ci
+
+    # a: 60, 70, 80 (variance of the mean 100/3), b: 50, 50, 50 (none); dof = 2, t = 4.303
+    d = welch_diff_ci([60, 70, 80], [50, 50, 50])
+    assert d["diff"] == pytest.approx(-20.0) and d["dof"] == 2
+    assert d["ci_high"] == pytest.approx(-20.0 + 4.303 * (100 / 3) ** 0.5, abs=1e-3)
+    # unequal spreads: va = 1/3, vb = 25/3 -> dof = (26/3)^2 / ((1/3)^2/2 + (25/3)^2/2) = 2.16 -> 2
+    assert welch_diff_ci([0, 1, 2], [0, 5, 10])["dof"] == 2
+    assert welch_diff_ci([1.0], [2.0, 3.0]) is None  # one seed: no spread to compare
+
+
+def test_ordering_section_names_separated_and_unseparated_pairs(tmp_path):
+    dirs = []
+    for k, (ppo, srnn, sam) in enumerate(((0.50, 0.60, 0.80), (0.52, 0.70, 0.82), (0.54, 0.50, 0.84))):
+        dirs += [fake_eval(tmp_path / f"p{k}", "samarl-ppo", "fov90_h10_r3", ppo, 40.0, learned=True, seed=k),
+                 fake_eval(tmp_path / f"r{k}", "samarl-srnn", "fov90_h10_r3", srnn, 40.0, learned=True, seed=k),
+                 fake_eval(tmp_path / f"s{k}", "samarl", "fov90_h10_r3", sam, 40.0 + k, learned=True, seed=k)]
+    dirs.append(fake_eval(tmp_path / "c", "cadrl", "fov90_h10_r3", 0.3, 30.0, learned=True, seed=0))
+    md = table_markdown(build_table(dirs))
+    section = md.split("## The paper's ordering", 1)[1].split("## Raw metrics", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| SR |")]
+    # SAMARL 80/82/84 against SAMARL-PPO 50/52/54: +30.0, spread 2 each -> t(4) = 2.776 * sqrt(8/3)
+    assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL | +30.0 | [+25.5, +34.5] | 3 / 3 | holds |" in rows
+    assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL-SRNN | +8.0 | " in section and "not separated" in rows[0]
+    assert not any("CADRL" in line for line in rows)  # one checkpoint: no spread over seeds
+    # every learned pair of the column, both metrics; none in a column without two seeded rows
+    assert len(rows) == 3 and "360°" not in section
+    assert "## The paper's ordering" not in table_markdown(build_table(dirs[-1:]))

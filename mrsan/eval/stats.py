@@ -2,7 +2,7 @@
 
 CIs over *test cases* (bootstrap) live in :mod:`mrsan.eval.metrics`; this module owns the
 CI over *seeds* used by the tables (``mrsan table``, ``mrsan table1``) and the learning-curve
-bands (:mod:`mrsan.eval.curves`).
+bands (:mod:`mrsan.eval.curves`), and the Welch CI of the difference of two rows' means over seeds.
 """
 
 from __future__ import annotations
@@ -35,3 +35,25 @@ def seed_mean_ci(values: Iterable[float]) -> dict[str, float | int | None]:
     sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (n - 1))
     half = t975(n - 1) * sd / math.sqrt(n)
     return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "half_width": half, "n": n}
+
+
+def welch_diff_ci(a: Iterable[float], b: Iterable[float]) -> dict[str, float | int] | None:
+    """Mean(b) − mean(a) over seeds with its 95 % Welch CI; None unless both have two or more seeds.
+
+    The Welch–Satterthwaite degrees of freedom are rounded down (a wider, conservative CI);
+    with no spread in either sample they are ``n_a + n_b − 2``."""
+    xa, xb = [float(v) for v in a], [float(v) for v in b]
+    na, nb = len(xa), len(xb)
+    if na < 2 or nb < 2:
+        return None
+    ma, mb = sum(xa) / na, sum(xb) / nb
+    va = sum((x - ma) ** 2 for x in xa) / (na - 1) / na
+    vb = sum((x - mb) ** 2 for x in xb) / (nb - 1) / nb
+    se2 = va + vb
+    if se2 > 0:
+        dof = int(se2 ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1)))
+    else:
+        dof = na + nb - 2
+    half = t975(max(1, dof)) * math.sqrt(se2)
+    diff = mb - ma
+    return {"diff": diff, "ci_low": diff - half, "ci_high": diff + half, "dof": max(1, dof), "n_a": na, "n_b": nb}

@@ -13,6 +13,9 @@ Several folders of one (method, configuration) whose checkpoints come from diffe
 training seeds (``run.json``'s ``training_seed``) are seeds of one cell: the main table
 gives their mean ± 95 % CI over seeds (Student t, :mod:`mrsan.eval.stats`) and the number
 of seeds; the raw metrics keep one row per seed with its CI over test cases.
+Where two of the paper's methods both have several seeds in a column, the Markdown table
+also says whether the paper's ordering holds there: the difference of their means with its
+95 % Welch CI over seeds (:func:`ordering_rows`).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any
 from mrsan.env.config import TABLE1_SETTINGS
 from mrsan.eval import registry
 from mrsan.eval.metrics import SOCIAL_LABEL
-from mrsan.eval.stats import seed_mean_ci
+from mrsan.eval.stats import seed_mean_ci, welch_diff_ci
 
 # --- the paper's Table I (SPEC §8): reference data, the one place it lives ----------
 PAPER_CONFIGS = ("fov90_h10_r3", "fov90_h10_r5", "fov360_h10_r5")
@@ -45,6 +48,8 @@ PAPER_TABLE1: dict[str, dict[str, tuple[int, int, int]]] = {
 TABLE_METHODS = ("orca", "orca-full", "cadrl", "cadrl-full", "samarl-ppo", "samarl-srnn", "samarl")
 CONFIG_HEADERS = {"fov90_h10_r3": ("90°", "10&3"), "fov90_h10_r5": ("90°", "10&5"),
                   "fov360_h10_r5": ("360°", "10&5")}
+#: the paper's ordering of its methods, worst first (Table I: ORCA < CADRL < SAMARL-PPO < SRNN < SAMARL)
+PAPER_ORDER = ("orca", "cadrl", "samarl-ppo", "samarl-srnn", "samarl")
 RAW_METRICS = ("success_rate", "collision_human_rate", "collision_robot_rate", "timeout_rate",
                "nav_time", "path_length", "min_human_dist", "discomfort_frequency", "jerk")
 
@@ -311,6 +316,46 @@ def _ci_text(m: dict[str, Any], pct: bool) -> str:
     return f"{_f(k * v, d)} [{_f(lo * k if lo is not None else None, d)}, {_f(hi * k if hi is not None else None, d)}]"
 
 
+def ordering_rows(table: Table) -> list[dict[str, Any]]:
+    """For every main column and every pair of the paper's methods (lower before higher in
+    :data:`PAPER_ORDER`) that both have two or more seeds there: our difference higher − lower
+    over seeds with its 95 % Welch CI, and whether the paper's ordering holds ("holds": the CI
+    lies above 0), is reversed (below 0) or is not separated by the seeds."""
+    rows = []
+    for key in ("success_rate", "social_score"):
+        for c in table.main_configs():
+            present = [m for m in PAPER_ORDER if len(table.seeds(m, c)) >= 2]
+            for i, low in enumerate(present):
+                for high in present[i + 1:]:
+                    d = welch_diff_ci([v for v in (ours(e, key) for e in table.seeds(low, c)) if v is not None],
+                                      [v for v in (ours(e, key) for e in table.seeds(high, c)) if v is not None])
+                    if d is None:
+                        continue
+                    verdict = "holds" if d["ci_low"] > 0 else "reversed" if d["ci_high"] < 0 else "not separated"
+                    rows.append({"metric": key, "config": c, "lower": low, "higher": high, **d, "verdict": verdict})
+    return rows
+
+
+def ordering_markdown(table: Table) -> list[str]:
+    """The ordering section of ``table_markdown`` (empty without a pair of multi-seed rows)."""
+    rows = ordering_rows(table)
+    if not rows:
+        return []
+    lines = ["", "## The paper's ordering, where the seeds separate it", "",
+             "Per column, each pair of methods the paper ranks (lower < higher) where both rows have two or "
+             "more training seeds: our mean difference higher − lower over seeds and its 95 % CI (Welch, "
+             "degrees of freedom rounded down). *holds*: the CI lies above 0; *reversed*: below 0. "
+             "Rows of one checkpoint (ORCA, CADRL) have no spread over seeds and are not compared here.", "",
+             "| Metric | Column | Paper's order | Difference (points) | 95 % CI | Seeds | Verdict |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        head = " ".join(CONFIG_HEADERS.get(r["config"], (r["config"], ""))).strip()
+        metric = "SR" if r["metric"] == "success_rate" else "F_SC"
+        lines.append(f"| {metric} | {head} | {_label(r['lower'])} < {_label(r['higher'])} | {r['diff']:+.1f} | "
+                     f"[{r['ci_low']:+.1f}, {r['ci_high']:+.1f}] | {r['n_a']} / {r['n_b']} | {r['verdict']} |")
+    return lines
+
+
 # ------------------------------------------------------------------ renderers
 def table_markdown(table: Table) -> str:
     heads = [" ".join(CONFIG_HEADERS.get(c, (c, ""))).strip() for c in table.main_configs()]
@@ -322,6 +367,7 @@ def table_markdown(table: Table) -> str:
         lines.append(f"| {_label(m)} | " + " | ".join(_main_cells(table, m, "success_rate")) + " | "
                      + " | ".join(_main_cells(table, m, "social_score")) + " |")
     lines += [""] + [f"{i + 1}. {n}" for i, n in enumerate(footnotes(table))]
+    lines += ordering_markdown(table)
     # raw metrics
     lines += ["", "## Raw metrics (value [95 % bootstrap CI])", "",
               "| Method | Config | Seed | Episodes | Success % | Coll. human % | Coll. robot % | Timeout % | "
