@@ -118,13 +118,17 @@ def test_welch_difference_by_hand():
     assert welch_diff_ci([1.0], [2.0, 3.0]) is None  # one seed: no spread to compare
 
 
-def test_ordering_section_names_separated_and_unseparated_pairs(tmp_path):
+def test_ordering_section_says_holds_reversed_or_not_separated(tmp_path):
     dirs = []
     for k, (ppo, srnn, sam) in enumerate(((0.50, 0.60, 0.80), (0.52, 0.70, 0.82), (0.54, 0.50, 0.84))):
         dirs += [fake_eval(tmp_path / f"p{k}", "samarl-ppo", "fov90_h10_r3", ppo, 40.0, learned=True, seed=k),
                  fake_eval(tmp_path / f"r{k}", "samarl-srnn", "fov90_h10_r3", srnn, 40.0, learned=True, seed=k),
                  fake_eval(tmp_path / f"s{k}", "samarl", "fov90_h10_r3", sam, 40.0 + k, learned=True, seed=k)]
     dirs.append(fake_eval(tmp_path / "c", "cadrl", "fov90_h10_r3", 0.3, 30.0, learned=True, seed=0))
+    for k, (ppo, sam) in enumerate(((0.90, 0.50), (0.91, 0.51), (0.92, 0.52))):  # the paper's order upside down
+        dirs += [fake_eval(tmp_path / f"p360_{k}", "samarl-ppo", "fov360_h10_r5", ppo, 40.0, learned=True, seed=k),
+                 fake_eval(tmp_path / f"s360_{k}", "samarl", "fov360_h10_r5", sam, 40.0, learned=True, seed=k)]
+    dirs.append(fake_eval(tmp_path / "r360", "samarl-srnn", "fov360_h10_r5", 0.7, 40.0, learned=True, seed=0))
     md = table_markdown(build_table(dirs))
     section = md.split("## The paper's ordering", 1)[1].split("## Raw metrics", 1)[0]
     rows = [line for line in section.splitlines() if line.startswith("| SR |")]
@@ -132,6 +136,9 @@ def test_ordering_section_names_separated_and_unseparated_pairs(tmp_path):
     assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL | +30.0 | [+25.5, +34.5] | 3 / 3 | holds |" in rows
     assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL-SRNN | +8.0 | " in section and "not separated" in rows[0]
     assert not any("CADRL" in line for line in rows)  # one checkpoint: no spread over seeds
-    # every learned pair of the column, both metrics; none in a column without two seeded rows
-    assert len(rows) == 3 and "360°" not in section
+    # SAMARL 50/51/52 against SAMARL-PPO 90/91/92 at 360°: -40.0, CI below 0
+    assert "| SR | 360° 10&5 | SAMARL-PPO < SAMARL | -40.0 | [-42.3, -37.7] | 3 / 3 | reversed |" in rows
+    # every learned pair with two or more seeds on both sides (SRNN's one 360° seed: no pair), none at 90° 10&5
+    assert len(rows) == 4 and "90° 10&5" not in section
+    assert not any("SAMARL-SRNN" in line for line in rows if "360°" in line)
     assert "## The paper's ordering" not in table_markdown(build_table(dirs[-1:]))
