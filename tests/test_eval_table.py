@@ -106,16 +106,21 @@ def test_the_same_seed_twice_keeps_the_later_folder_and_warns(tmp_path):
     assert "| 70.0 / 93 |" in table_markdown(t)
 
 
-def test_welch_difference_by_hand():
-    from mrsan.eval.stats import welch_diff_ci
+def test_difference_of_means_by_hand():
+    from mrsan.eval.stats import mean_diff_ci
 
     # a: 60, 70, 80 (variance of the mean 100/3), b: 50, 50, 50 (none); dof = 2, t = 4.303
-    d = welch_diff_ci([60, 70, 80], [50, 50, 50])
-    assert d["diff"] == pytest.approx(-20.0) and d["dof"] == 2
+    d = mean_diff_ci([60, 70, 80], [50, 50, 50])
+    assert d["diff"] == pytest.approx(-20.0) and d["dof"] == 2 and d["test"] == "welch"
     assert d["ci_high"] == pytest.approx(-20.0 + 4.303 * (100 / 3) ** 0.5, abs=1e-3)
     # unequal spreads: va = 1/3, vb = 25/3 -> dof = (26/3)^2 / ((1/3)^2/2 + (25/3)^2/2) = 2.16 -> 2
-    assert welch_diff_ci([0, 1, 2], [0, 5, 10])["dof"] == 2
-    assert welch_diff_ci([1.0], [2.0, 3.0]) is None  # one seed: no spread to compare
+    assert mean_diff_ci([0, 1, 2], [0, 5, 10])["dof"] == 2
+    # one value against seeds: that value fixed, the CI of the seeds' mean (t(2) * 2 / sqrt(3))
+    d = mean_diff_ci([5.0], [60, 62, 64])
+    assert d["test"] == "fixed" and d["diff"] == pytest.approx(57.0)
+    assert (d["ci_low"], d["ci_high"]) == pytest.approx((57.0 - 4.303 * 2 / 3 ** 0.5, 57.0 + 4.303 * 2 / 3 ** 0.5), abs=1e-3)
+    assert mean_diff_ci([64, 62, 60], [5.0])["diff"] == pytest.approx(-57.0)
+    assert mean_diff_ci([1.0], [2.0]) is None and mean_diff_ci([], [1.0, 2.0]) is None  # nothing to compare
 
 
 def test_ordering_section_says_holds_reversed_or_not_separated(tmp_path):
@@ -134,11 +139,14 @@ def test_ordering_section_says_holds_reversed_or_not_separated(tmp_path):
     rows = [line for line in section.splitlines() if line.startswith("| SR |")]
     # SAMARL 80/82/84 against SAMARL-PPO 50/52/54: +30.0, spread 2 each -> t(4) = 2.776 * sqrt(8/3)
     assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL | +30.0 | [+25.5, +34.5] | 3 / 3 | holds |" in rows
-    assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL-SRNN | +8.0 | " in section and "not separated" in rows[0]
-    assert not any("CADRL" in line for line in rows)  # one checkpoint: no spread over seeds
+    ppo_srnn = next(line for line in rows if "| 90° 10&3 | SAMARL-PPO < SAMARL-SRNN |" in line)
+    assert "| +8.0 | " in ppo_srnn and ppo_srnn.endswith("| 3 / 3 | not separated |")  # SRNN 60/70/50
+    # CADRL's one evaluation (30 %) against SAMARL-PPO's three seeds: 52 - 30, CI of the seeds' mean
+    assert "| SR | 90° 10&3 | CADRL < SAMARL-PPO | +22.0 | [+17.0, +27.0] | 1 / 3 | holds |" in rows
     # SAMARL 50/51/52 against SAMARL-PPO 90/91/92 at 360°: -40.0, CI below 0
     assert "| SR | 360° 10&5 | SAMARL-PPO < SAMARL | -40.0 | [-42.3, -37.7] | 3 / 3 | reversed |" in rows
-    # every learned pair with two or more seeds on both sides (SRNN's one 360° seed: no pair), none at 90° 10&5
-    assert len(rows) == 4 and "90° 10&5" not in section
-    assert not any("SAMARL-SRNN" in line for line in rows if "360°" in line)
+    # SRNN's one 360° seed against the others' three: the fixed-value comparison, both ways
+    assert "| SR | 360° 10&5 | SAMARL-PPO < SAMARL-SRNN | -21.0 | [-23.5, -18.5] | 3 / 1 | reversed |" in rows
+    # every pair with seeds on one side at least: 6 at 90° 10&3 (CADRL and three learned), 3 at 360°
+    assert len(rows) == 9 and "90° 10&5" not in section
     assert "## The paper's ordering" not in table_markdown(build_table(dirs[-1:]))

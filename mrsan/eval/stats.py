@@ -2,7 +2,7 @@
 
 CIs over *test cases* (bootstrap) live in :mod:`mrsan.eval.metrics`; this module owns the
 CI over *seeds* used by the tables (``mrsan table``, ``mrsan table1``) and the learning-curve
-bands (:mod:`mrsan.eval.curves`), and the Welch CI of the difference of two rows' means over seeds.
+bands (:mod:`mrsan.eval.curves`), and the CI of the difference of two rows' means over seeds.
 """
 
 from __future__ import annotations
@@ -37,23 +37,30 @@ def seed_mean_ci(values: Iterable[float]) -> dict[str, float | int | None]:
     return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "half_width": half, "n": n}
 
 
-def welch_diff_ci(a: Iterable[float], b: Iterable[float]) -> dict[str, float | int] | None:
-    """Mean(b) − mean(a) over seeds with its 95 % Welch CI; None unless both have two or more seeds.
+def mean_diff_ci(a: Iterable[float], b: Iterable[float]) -> dict[str, float | int | str] | None:
+    """Mean(b) − mean(a) over seeds with its 95 % CI, or None when neither side has two seeds.
 
-    The Welch–Satterthwaite degrees of freedom are rounded down (a wider, conservative CI);
-    with no spread in either sample they are ``n_a + n_b − 2``."""
+    Both sides with two or more seeds: Welch's CI, the Welch–Satterthwaite degrees of freedom
+    rounded down (a wider, conservative CI; ``n_a + n_b − 2`` when neither side varies). One
+    side with a single value (a baseline: one evaluation): that value is taken as fixed and the
+    CI is the Student-t CI of the other side's mean (``"test": "fixed"``), which leaves out
+    the single value's own noise."""
     xa, xb = [float(v) for v in a], [float(v) for v in b]
     na, nb = len(xa), len(xb)
-    if na < 2 or nb < 2:
+    if na == 0 or nb == 0 or (na < 2 and nb < 2):
         return None
     ma, mb = sum(xa) / na, sum(xb) / nb
-    va = sum((x - ma) ** 2 for x in xa) / (na - 1) / na
-    vb = sum((x - mb) ** 2 for x in xb) / (nb - 1) / nb
+    va = sum((x - ma) ** 2 for x in xa) / (na - 1) / na if na > 1 else 0.0
+    vb = sum((x - mb) ** 2 for x in xb) / (nb - 1) / nb if nb > 1 else 0.0
     se2 = va + vb
-    if se2 > 0:
-        dof = int(se2 ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1)))
+    if na < 2 or nb < 2:
+        dof, test = max(na, nb) - 1, "fixed"
+    elif se2 > 0:
+        dof, test = int(se2 ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1))), "welch"
     else:
-        dof = na + nb - 2
-    half = t975(max(1, dof)) * math.sqrt(se2)
+        dof, test = na + nb - 2, "welch"
+    dof = max(1, dof)
+    half = t975(dof) * math.sqrt(se2)
     diff = mb - ma
-    return {"diff": diff, "ci_low": diff - half, "ci_high": diff + half, "dof": max(1, dof), "n_a": na, "n_b": nb}
+    return {"diff": diff, "ci_low": diff - half, "ci_high": diff + half, "dof": dof, "n_a": na, "n_b": nb,
+            "test": test}

@@ -15,7 +15,8 @@ gives their mean ± 95 % CI over seeds (Student t, :mod:`mrsan.eval.stats`) and 
 of seeds; the raw metrics keep one row per seed with its CI over test cases.
 Where two of the paper's methods both have several seeds in a column, the Markdown table
 also says whether the paper's ordering holds there: the difference of their means with its
-95 % Welch CI over seeds (:func:`ordering_rows`).
+95 % CI over seeds (Welch; against a row of one evaluation, that value taken as fixed;
+:func:`ordering_rows`).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from typing import Any
 from mrsan.env.config import TABLE1_SETTINGS
 from mrsan.eval import registry
 from mrsan.eval.metrics import SOCIAL_LABEL
-from mrsan.eval.stats import seed_mean_ci, welch_diff_ci
+from mrsan.eval.stats import mean_diff_ci, seed_mean_ci
 
 # --- the paper's Table I (SPEC §8): reference data, the one place it lives ----------
 PAPER_CONFIGS = ("fov90_h10_r3", "fov90_h10_r5", "fov360_h10_r5")
@@ -318,16 +319,17 @@ def _ci_text(m: dict[str, Any], pct: bool) -> str:
 
 def ordering_rows(table: Table) -> list[dict[str, Any]]:
     """For every main column and every pair of the paper's methods (lower before higher in
-    :data:`PAPER_ORDER`) that both have two or more seeds there: our difference higher − lower
-    over seeds with its 95 % Welch CI, and whether the paper's ordering holds ("holds": the CI
-    lies above 0), is reversed (below 0) or is not separated by the seeds."""
+    :data:`PAPER_ORDER`) evaluated there, one of them with two or more seeds: our difference
+    higher − lower over seeds with its 95 % CI (:func:`~mrsan.eval.stats.mean_diff_ci`), and
+    whether the paper's ordering holds ("holds": the CI lies above 0), is reversed (below 0)
+    or is not separated by the seeds."""
     rows = []
     for key in ("success_rate", "social_score"):
         for c in table.main_configs():
-            present = [m for m in PAPER_ORDER if len(table.seeds(m, c)) >= 2]
+            present = [m for m in PAPER_ORDER if table.seeds(m, c)]
             for i, low in enumerate(present):
                 for high in present[i + 1:]:
-                    d = welch_diff_ci([v for v in (ours(e, key) for e in table.seeds(low, c)) if v is not None],
+                    d = mean_diff_ci([v for v in (ours(e, key) for e in table.seeds(low, c)) if v is not None],
                                       [v for v in (ours(e, key) for e in table.seeds(high, c)) if v is not None])
                     if d is None:
                         continue
@@ -337,15 +339,17 @@ def ordering_rows(table: Table) -> list[dict[str, Any]]:
 
 
 def ordering_markdown(table: Table) -> list[str]:
-    """The ordering section of ``table_markdown`` (empty without a pair of multi-seed rows)."""
+    """The ordering section of ``table_markdown`` (empty without a pair to compare)."""
     rows = ordering_rows(table)
     if not rows:
         return []
     lines = ["", "## The paper's ordering, where the seeds separate it", "",
-             "Per column, each pair of methods the paper ranks (lower < higher) where both rows have two or "
-             "more training seeds: our mean difference higher − lower over seeds and its 95 % CI (Welch, "
-             "degrees of freedom rounded down). *holds*: the CI lies above 0; *reversed*: below 0. "
-             "Rows of one checkpoint (ORCA, CADRL) have no spread over seeds and are not compared here.", "",
+             "Per column, each pair of methods the paper ranks (lower < higher) where one row at least has "
+             "two or more training seeds: our mean difference higher − lower over seeds and its 95 % CI. "
+             "Both rows with seeds: Welch's CI (degrees of freedom rounded down). A row of one evaluation "
+             "(ORCA, CADRL: seeds 1): its value is taken as fixed and the CI is the other row's CI over "
+             "seeds, which leaves out that row's own noise (its CI over test cases is in the raw metrics). "
+             "*holds*: the CI lies above 0; *reversed*: below 0.", "",
              "| Metric | Column | Paper's order | Difference (points) | 95 % CI | Seeds | Verdict |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
