@@ -113,14 +113,29 @@ def test_difference_of_means_by_hand():
     d = mean_diff_ci([60, 70, 80], [50, 50, 50])
     assert d["diff"] == pytest.approx(-20.0) and d["dof"] == 2 and d["test"] == "welch"
     assert d["ci_high"] == pytest.approx(-20.0 + 4.303 * (100 / 3) ** 0.5, abs=1e-3)
-    # unequal spreads: va = 1/3, vb = 25/3 -> dof = (26/3)^2 / ((1/3)^2/2 + (25/3)^2/2) = 2.16 -> 2
-    assert mean_diff_ci([0, 1, 2], [0, 5, 10])["dof"] == 2
-    # one value against seeds: that value fixed, the CI of the seeds' mean (t(2) * 2 / sqrt(3))
-    d = mean_diff_ci([5.0], [60, 62, 64])
+    # unequal n and spreads: va = 1/3, vb = 12.5/2 -> dof = (6.5833)^2 / ((1/3)^2/2 + 6.25^2/1) = 1.11 -> 1
+    d = mean_diff_ci([0, 1, 2], [0, 5])
+    assert d["dof"] == 1 and d["ci_low"] == pytest.approx(1.5 - 12.706 * (1 / 3 + 6.25) ** 0.5, abs=1e-3)
+    # n 4 and 8, per-seed variances 100/3 and 200/7: dof = (8.33 + 3.57)^2 / (8.33^2/3 + 3.57^2/7) = 5.67 -> 5
+    assert mean_diff_ci([0, 10] * 2, [0, 10] * 4)["dof"] == 5
+    # the same spread on both sides: dof is exactly 4, even where the float sum falls a hair below
+    assert mean_diff_ci([91.3, 96.7, 47.7], [127.8, 133.2, 84.2])["dof"] == 4
+    # a fixed value (a deterministic baseline) against seeds: the CI of the seeds' mean, t(2) * 2 / sqrt(3)
+    d = mean_diff_ci([5.0], [60, 62, 64], fixed_a=True)
     assert d["test"] == "fixed" and d["diff"] == pytest.approx(57.0)
-    assert (d["ci_low"], d["ci_high"]) == pytest.approx((57.0 - 4.303 * 2 / 3 ** 0.5, 57.0 + 4.303 * 2 / 3 ** 0.5), abs=1e-3)
-    assert mean_diff_ci([64, 62, 60], [5.0])["diff"] == pytest.approx(-57.0)
+    assert d["ci_high"] == pytest.approx(57.0 + 4.303 * 2 / 3 ** 0.5, abs=1e-3)
+    # one training seed is one draw: it gets the other side's spread, t(2) * 2 * sqrt(1/3 + 1)
+    d = mean_diff_ci([64, 62, 60], [5.0])
+    assert d["test"] == "one seed" and d["diff"] == pytest.approx(-57.0)
+    assert d["ci_low"] == pytest.approx(-57.0 - 4.303 * 2 * (4 / 3) ** 0.5, abs=1e-3)
+    # no side varies: a point, flagged
+    assert mean_diff_ci([50, 50], [60, 60])["spread"] is False
     assert mean_diff_ci([1.0], [2.0]) is None and mean_diff_ci([], [1.0, 2.0]) is None  # nothing to compare
+
+
+def _ordering(md: str, metric: str = "SR") -> list[str]:
+    section = md.split("## The paper's ordering", 1)[1].split("## Raw metrics", 1)[0]
+    return [line for line in section.splitlines() if line.startswith(f"| {metric} |")]
 
 
 def test_ordering_section_says_holds_reversed_or_not_separated(tmp_path):
@@ -128,25 +143,48 @@ def test_ordering_section_says_holds_reversed_or_not_separated(tmp_path):
     for k, (ppo, srnn, sam) in enumerate(((0.50, 0.60, 0.80), (0.52, 0.70, 0.82), (0.54, 0.50, 0.84))):
         dirs += [fake_eval(tmp_path / f"p{k}", "samarl-ppo", "fov90_h10_r3", ppo, 40.0, learned=True, seed=k),
                  fake_eval(tmp_path / f"r{k}", "samarl-srnn", "fov90_h10_r3", srnn, 40.0, learned=True, seed=k),
-                 fake_eval(tmp_path / f"s{k}", "samarl", "fov90_h10_r3", sam, 40.0 + k, learned=True, seed=k)]
-    dirs.append(fake_eval(tmp_path / "c", "cadrl", "fov90_h10_r3", 0.3, 30.0, learned=True, seed=0))
+                 fake_eval(tmp_path / f"s{k}", "samarl", "fov90_h10_r3", sam, 40.0 + 2 * k, learned=True, seed=k)]
+    dirs += [fake_eval(tmp_path / "c", "cadrl", "fov90_h10_r3", 0.3, 30.0, learned=True, seed=0),
+             fake_eval(tmp_path / "o", "orca", "fov90_h10_r3", 0.1, 20.0)]
     for k, (ppo, sam) in enumerate(((0.90, 0.50), (0.91, 0.51), (0.92, 0.52))):  # the paper's order upside down
         dirs += [fake_eval(tmp_path / f"p360_{k}", "samarl-ppo", "fov360_h10_r5", ppo, 40.0, learned=True, seed=k),
                  fake_eval(tmp_path / f"s360_{k}", "samarl", "fov360_h10_r5", sam, 40.0, learned=True, seed=k)]
     dirs.append(fake_eval(tmp_path / "r360", "samarl-srnn", "fov360_h10_r5", 0.7, 40.0, learned=True, seed=0))
     md = table_markdown(build_table(dirs))
-    section = md.split("## The paper's ordering", 1)[1].split("## Raw metrics", 1)[0]
-    rows = [line for line in section.splitlines() if line.startswith("| SR |")]
+    rows = _ordering(md)
     # SAMARL 80/82/84 against SAMARL-PPO 50/52/54: +30.0, spread 2 each -> t(4) = 2.776 * sqrt(8/3)
     assert "| SR | 90° 10&3 | SAMARL-PPO < SAMARL | +30.0 | [+25.5, +34.5] | 3 / 3 | holds |" in rows
     ppo_srnn = next(line for line in rows if "| 90° 10&3 | SAMARL-PPO < SAMARL-SRNN |" in line)
     assert "| +8.0 | " in ppo_srnn and ppo_srnn.endswith("| 3 / 3 | not separated |")  # SRNN 60/70/50
-    # CADRL's one evaluation (30 %) against SAMARL-PPO's three seeds: 52 - 30, CI of the seeds' mean
-    assert "| SR | 90° 10&3 | CADRL < SAMARL-PPO | +22.0 | [+17.0, +27.0] | 1 / 3 | holds |" in rows
+    # ORCA is not trained: its 10 % is fixed against SAMARL-PPO's three seeds, t(2) * 2 / sqrt(3)
+    assert "| SR | 90° 10&3 | ORCA < SAMARL-PPO | +42.0 | [+37.0, +47.0] | 1 / 3 | holds |" in rows
+    # CADRL's one training seed is one draw: SAMARL-PPO's spread, t(2) * 2 * sqrt(4/3)
+    assert "| SR | 90° 10&3 | CADRL < SAMARL-PPO | +22.0 | [+12.1, +31.9] | 1 / 3 | holds |" in rows
+    assert not any("ORCA < CADRL" in line for line in rows)  # one value each: nothing to test
     # SAMARL 50/51/52 against SAMARL-PPO 90/91/92 at 360°: -40.0, CI below 0
     assert "| SR | 360° 10&5 | SAMARL-PPO < SAMARL | -40.0 | [-42.3, -37.7] | 3 / 3 | reversed |" in rows
-    # SRNN's one 360° seed against the others' three: the fixed-value comparison, both ways
-    assert "| SR | 360° 10&5 | SAMARL-PPO < SAMARL-SRNN | -21.0 | [-23.5, -18.5] | 3 / 1 | reversed |" in rows
-    # every pair with seeds on one side at least: 6 at 90° 10&3 (CADRL and three learned), 3 at 360°
-    assert len(rows) == 9 and "90° 10&5" not in section
-    assert "## The paper's ordering" not in table_markdown(build_table(dirs[-1:]))
+    # SRNN's one 360° seed against the others' three, both ways: t(2) * 1 * sqrt(4/3)
+    assert "| SR | 360° 10&5 | SAMARL-PPO < SAMARL-SRNN | -21.0 | [-26.0, -16.0] | 3 / 1 | reversed |" in rows
+    # 9 pairs at 90° 10&3 (five methods, less ORCA-CADRL), 3 at 360°, none at 90° 10&5
+    assert len(rows) == 12 and not any("90° 10&5" in line for line in rows)
+    # the social score is compared on its own numbers: SAMARL 40/42/44 against SAMARL-PPO's 40 everywhere
+    fsc = _ordering(md, "F_SC")
+    assert len(fsc) == 12
+    assert "| F_SC | 90° 10&3 | SAMARL-PPO < SAMARL | +2.0 | [-3.0, +7.0] | 3 / 3 | not separated |" in fsc
+    assert "| F_SC | 360° 10&5 | SAMARL-PPO < SAMARL | +0.0 | [+0.0, +0.0] | 3 / 3 | no spread |" in fsc
+    assert "## The paper's ordering" not in table_markdown(build_table(dirs[:1]))
+
+
+def test_ordering_section_skips_missing_values_and_columns_outside_table1(tmp_path):
+    dirs = {(m, c, k): fake_eval(tmp_path / f"{m}_{c}_{k}", m, c, (0.7 if m == "samarl" else 0.5) + 0.01 * k,
+                                 40.0, learned=True, seed=k)
+            for m in ("samarl-ppo", "samarl") for c in ("fov90_h10_r3", "fov360_h5_r1") for k in range(3)}
+    # SAMARL's seed 0 on 90° 10&3 has no social score: it is left out of the F_SC comparison only
+    path = dirs[("samarl", "fov90_h10_r3", 0)] / "summary.json"
+    data = json.loads(path.read_text())
+    data["social_score"]["value"] = None
+    path.write_text(json.dumps(data))
+    md = table_markdown(build_table(list(dirs.values()), only_present=True))  # a sweep's table
+    # fov360_h5_r1 (a curriculum stage, no Table I column) is not compared; +20.0 with spread 1 each
+    assert _ordering(md) == ["| SR | 90° 10&3 | SAMARL-PPO < SAMARL | +20.0 | [+17.7, +22.3] | 3 / 3 | holds |"]
+    assert _ordering(md, "F_SC") == ["| F_SC | 90° 10&3 | SAMARL-PPO < SAMARL | +0.0 | [+0.0, +0.0] | 3 / 2 | no spread |"]

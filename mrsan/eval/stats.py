@@ -37,30 +37,42 @@ def seed_mean_ci(values: Iterable[float]) -> dict[str, float | int | None]:
     return {"mean": mean, "ci_low": mean - half, "ci_high": mean + half, "half_width": half, "n": n}
 
 
-def mean_diff_ci(a: Iterable[float], b: Iterable[float]) -> dict[str, float | int | str] | None:
-    """Mean(b) − mean(a) over seeds with its 95 % CI, or None when neither side has two seeds.
+def mean_diff_ci(a: Iterable[float], b: Iterable[float], fixed_a: bool = False,
+                 fixed_b: bool = False) -> dict[str, float | int | str] | None:
+    """Mean(b) − mean(a) over seeds with its 95 % CI; None when neither side has two values.
 
-    Both sides with two or more seeds: Welch's CI, the Welch–Satterthwaite degrees of freedom
-    rounded down (a wider, conservative CI; ``n_a + n_b − 2`` when neither side varies). One
-    side with a single value (a baseline: one evaluation): that value is taken as fixed and the
-    CI is the Student-t CI of the other side's mean (``"test": "fixed"``), which leaves out
-    the single value's own noise."""
+    * Both sides with two or more seeds (``"test": "welch"``): Welch's CI, the
+      Welch–Satterthwaite degrees of freedom rounded down (a wider, conservative CI;
+      ``n_a + n_b − 2`` when neither side varies).
+    * One side with a single value marked fixed (``fixed_a``/``fixed_b``: a deterministic
+      baseline such as ORCA on a fixed suite; ``"test": "fixed"``): the Student-t CI of the
+      other side's mean, shifted by that value.
+    * One side with a single value not marked fixed (one training seed: itself one draw;
+      ``"test": "one seed"``): that draw is given the other side's spread over seeds, so the
+      standard error is s·√(1/n + 1) with n − 1 degrees of freedom.
+
+    ``"spread"`` is False when the standard error is 0 (no side varies): the CI is then a
+    point, and says nothing about separation."""
     xa, xb = [float(v) for v in a], [float(v) for v in b]
     na, nb = len(xa), len(xb)
     if na == 0 or nb == 0 or (na < 2 and nb < 2):
         return None
     ma, mb = sum(xa) / na, sum(xb) / nb
-    va = sum((x - ma) ** 2 for x in xa) / (na - 1) / na if na > 1 else 0.0
-    vb = sum((x - mb) ** 2 for x in xb) / (nb - 1) / nb if nb > 1 else 0.0
-    se2 = va + vb
-    if na < 2 or nb < 2:
-        dof, test = max(na, nb) - 1, "fixed"
-    elif se2 > 0:
-        dof, test = int(se2 ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1))), "welch"
+    sa2 = sum((x - ma) ** 2 for x in xa) / (na - 1) if na > 1 else 0.0  # per-seed variances
+    sb2 = sum((x - mb) ** 2 for x in xb) / (nb - 1) if nb > 1 else 0.0
+    if na > 1 and nb > 1:
+        va, vb = sa2 / na, sb2 / nb
+        se2 = va + vb
+        test = "welch"
+        # + 1e-9: a whole-number dof computed a hair below itself must not lose a degree
+        dof = int(se2 ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1)) + 1e-9) if se2 > 0 else na + nb - 2
     else:
-        dof, test = na + nb - 2, "welch"
+        single_fixed, n, s2 = (fixed_a, nb, sb2) if na == 1 else (fixed_b, na, sa2)
+        test = "fixed" if single_fixed else "one seed"
+        se2 = s2 / n + (0.0 if single_fixed else s2)
+        dof = n - 1
     dof = max(1, dof)
     half = t975(dof) * math.sqrt(se2)
     diff = mb - ma
     return {"diff": diff, "ci_low": diff - half, "ci_high": diff + half, "dof": dof, "n_a": na, "n_b": nb,
-            "test": test}
+            "test": test, "spread": se2 > 0}

@@ -15,8 +15,7 @@ gives their mean ± 95 % CI over seeds (Student t, :mod:`mrsan.eval.stats`) and 
 of seeds; the raw metrics keep one row per seed with its CI over test cases.
 Where two of the paper's methods both have several seeds in a column, the Markdown table
 also says whether the paper's ordering holds there: the difference of their means with its
-95 % CI over seeds (Welch; against a row of one evaluation, that value taken as fixed;
-:func:`ordering_rows`).
+95 % CI over seeds (:func:`ordering_rows`, :func:`mrsan.eval.stats.mean_diff_ci`).
 """
 
 from __future__ import annotations
@@ -318,22 +317,26 @@ def _ci_text(m: dict[str, Any], pct: bool) -> str:
 
 
 def ordering_rows(table: Table) -> list[dict[str, Any]]:
-    """For every main column and every pair of the paper's methods (lower before higher in
-    :data:`PAPER_ORDER`) evaluated there, one of them with two or more seeds: our difference
-    higher − lower over seeds with its 95 % CI (:func:`~mrsan.eval.stats.mean_diff_ci`), and
-    whether the paper's ordering holds ("holds": the CI lies above 0), is reversed (below 0)
-    or is not separated by the seeds."""
+    """For every one of the paper's columns and every pair of the paper's methods (lower before
+    higher in :data:`PAPER_ORDER`) evaluated there, one of them with two or more seeds: our
+    difference higher − lower over seeds with its 95 % CI
+    (:func:`~mrsan.eval.stats.mean_diff_ci`; a method that is not learned, ORCA, is
+    deterministic and its one value fixed), and whether the paper's ordering holds ("holds":
+    the CI lies above 0), is reversed (below 0), is not separated, or cannot be tested
+    because no side varies ("no spread")."""
     rows = []
     for key in ("success_rate", "social_score"):
-        for c in table.main_configs():
+        for c in (c for c in table.main_configs() if c in PAPER_CONFIGS):
             present = [m for m in PAPER_ORDER if table.seeds(m, c)]
             for i, low in enumerate(present):
                 for high in present[i + 1:]:
                     d = mean_diff_ci([v for v in (ours(e, key) for e in table.seeds(low, c)) if v is not None],
-                                      [v for v in (ours(e, key) for e in table.seeds(high, c)) if v is not None])
+                                      [v for v in (ours(e, key) for e in table.seeds(high, c)) if v is not None],
+                                      fixed_a=not _learned(low), fixed_b=not _learned(high))
                     if d is None:
                         continue
-                    verdict = "holds" if d["ci_low"] > 0 else "reversed" if d["ci_high"] < 0 else "not separated"
+                    verdict = ("no spread" if not d["spread"] else "holds" if d["ci_low"] > 0
+                               else "reversed" if d["ci_high"] < 0 else "not separated")
                     rows.append({"metric": key, "config": c, "lower": low, "higher": high, **d, "verdict": verdict})
     return rows
 
@@ -346,10 +349,13 @@ def ordering_markdown(table: Table) -> list[str]:
     lines = ["", "## The paper's ordering, where the seeds separate it", "",
              "Per column, each pair of methods the paper ranks (lower < higher) where one row at least has "
              "two or more training seeds: our mean difference higher − lower over seeds and its 95 % CI. "
-             "Both rows with seeds: Welch's CI (degrees of freedom rounded down). A row of one evaluation "
-             "(ORCA, CADRL: seeds 1): its value is taken as fixed and the CI is the other row's CI over "
-             "seeds, which leaves out that row's own noise (its CI over test cases is in the raw metrics). "
-             "*holds*: the CI lies above 0; *reversed*: below 0.", "",
+             "Both rows with several seeds: Welch's CI (degrees of freedom rounded down). Against ORCA, "
+             "which is not trained (deterministic on the fixed suite): its one value is fixed and the CI "
+             "is the other row's CI over seeds. Against a trained row of one seed (one draw): that seed "
+             "is given the other row's spread over seeds. Test-case noise is left out (the raw metrics "
+             "give it), and each line is its own 95 % CI, without correction for the many comparisons. "
+             "*holds*: the CI lies above 0; *reversed*: below 0; *no spread*: neither row varies, so "
+             "nothing is tested.", "",
              "| Metric | Column | Paper's order | Difference (points) | 95 % CI | Seeds | Verdict |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
