@@ -242,7 +242,7 @@ def test_actor_runs_without_global(actor_cls):
 @pytest.mark.parametrize("actor_cls", ACTORS)
 def test_predict_local_is_batch_invariant(actor_cls):
     """A row's action is bit-identical alone, in a few rows or in a large batch (CPU kernels
-    round differently for 1-3 rows; predict_local pads small batches), so an episode run
+    round differently for some batch sizes; predict_local pads every batch to a multiple of 16), so an episode run
     alone (a picture) and the same episode in a batched evaluation (the table) agree."""
     policy = _model(actor_cls).policy
     with torch.no_grad():  # move the action means off their near-zero init, where rounding hides
@@ -252,8 +252,8 @@ def test_predict_local_is_batch_invariant(actor_cls):
     sp = observation_space(N_ROBOTS, N_HUMANS, HISTORY, with_global=False)
     obs = sample_observation(sp, rng, (96,))
     full = policy.predict_local(obs)
-    for n in (1, 2, 3, 5, 8, 13, 16, 17):
-        for start in (0, 41):
+    for n in (1, 2, 3, 5, 8, 13, 16, 17, 20, 33, 50):
+        for start in (0, 7, 41):
             part = policy.predict_local({k: v[start:start + n] for k, v in obs.items()})
             np.testing.assert_array_equal(part, full[start:start + n], err_msg=f"{n} rows at {start}")
     np.testing.assert_array_equal(policy.predict_local({k: v[7] for k, v in obs.items()}), full[7])

@@ -42,11 +42,14 @@ from mrsan.models.st_transformer import STTransformer
 
 #: Output-layer gain of the action head (paper §V-A; SB3's default with ortho_init).
 ACTION_NET_GAIN = 0.01
-# predict_local pads a batch to at least this many rows: CPU kernels round differently
-# for small batches (1-6e-7 in the action), so without it an episode's actions would depend
-# on how many robots/episodes share its forward pass. On AVX2 CPUs 4 rows were enough; on an
-# AVX-512 Xeon one row padded to 8 still differed from the same row in a 96-row batch by
-# 1-4e-7, padded to 16 it did not (tests/test_policies.py::test_predict_local_is_batch_invariant)
+# predict_local pads a batch to a multiple of this many rows: CPU kernels round differently
+# for some batch sizes (1-6e-7 in the action), so without it an episode's actions would depend
+# on how many robots/episodes share its forward pass. On AVX2 CPUs a minimum of 4 rows was
+# enough; on an AVX-512 Xeon one row padded to 8 still differed from the same row in a 96-row
+# batch by 1-4e-7, padded to 16 it did not; on an AVX-512 AMD EPYC even 17 rows differed from
+# the same rows in a 96-row batch (1.2e-7, STTransformer; 4 of 180 batch sizes and offsets),
+# and padding every batch to a multiple of 8 or 16 rows removed it for all three actors
+# (tests/test_policies.py::test_predict_local_is_batch_invariant)
 MIN_PREDICT_ROWS = 16
 
 
@@ -265,15 +268,17 @@ class MAPPOPolicy(ActorCriticPolicy):
         """Numpy in, numpy out, clipped to the action space like ``PPO.predict``.
 
         Accepts one observation (the space's shapes) or a batch. A row's action does not
-        depend on the rest of the batch, bit for bit (see :data:`MIN_PREDICT_ROWS`).
+        depend on the rest of the batch, bit for bit: every batch is padded to a multiple of
+        :data:`MIN_PREDICT_ROWS` rows.
         """
         x = {k: np.asarray(local_obs[k], dtype=np.float32) for k in LOCAL_KEYS}
         single = x[LOCAL_KEYS[0]].ndim == len(self.observation_space[LOCAL_KEYS[0]].shape)
         if single:
             x = {k: v[None] for k, v in x.items()}
         rows = x[LOCAL_KEYS[0]].shape[0]
-        if 0 < rows < MIN_PREDICT_ROWS:  # repeat the last row: batch-size-independent rounding
-            x = {k: np.concatenate([v, np.repeat(v[-1:], MIN_PREDICT_ROWS - rows, axis=0)]) for k, v in x.items()}
+        padded = -(-rows // MIN_PREDICT_ROWS) * MIN_PREDICT_ROWS
+        if rows < padded:  # repeat the last row: batch-size-independent rounding
+            x = {k: np.concatenate([v, np.repeat(v[-1:], padded - rows, axis=0)]) for k, v in x.items()}
         self.set_training_mode(False)
         with torch.no_grad():
             act = self.actor_forward(x, deterministic=deterministic).cpu().numpy()
