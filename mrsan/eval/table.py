@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 import sys
@@ -187,9 +188,14 @@ def ours(entry: Entry | None, key: str) -> float | None:
     return 100.0 * v if key == "success_rate" else float(v)
 
 
+def seed_values(entries: list[Entry], key: str) -> list[float]:
+    """Our value of every seed of one cell that has one, in the table's unit."""
+    return [v for v in (ours(e, key) for e in entries) if v is not None]
+
+
 def over_seeds(entries: list[Entry], key: str) -> dict[str, Any] | None:
     """Mean and 95 % CI over the seeds of one cell (``seed_mean_ci``), in the table's unit."""
-    values = [v for v in (ours(e, key) for e in entries) if v is not None]
+    values = seed_values(entries, key)
     return seed_mean_ci(values) if values else None
 
 
@@ -328,16 +334,14 @@ def ordering_rows(table: Table) -> list[dict[str, Any]]:
     for key in ("success_rate", "social_score"):
         for c in (c for c in table.main_configs() if c in PAPER_CONFIGS):
             present = [m for m in PAPER_ORDER if table.seeds(m, c)]
-            for i, low in enumerate(present):
-                for high in present[i + 1:]:
-                    d = mean_diff_ci([v for v in (ours(e, key) for e in table.seeds(low, c)) if v is not None],
-                                      [v for v in (ours(e, key) for e in table.seeds(high, c)) if v is not None],
-                                      fixed_a=not _learned(low), fixed_b=not _learned(high))
-                    if d is None:
-                        continue
-                    verdict = ("no spread" if not d["spread"] else "holds" if d["ci_low"] > 0
-                               else "reversed" if d["ci_high"] < 0 else "not separated")
-                    rows.append({"metric": key, "config": c, "lower": low, "higher": high, **d, "verdict": verdict})
+            for low, high in itertools.combinations(present, 2):  # PAPER_ORDER's order: low before high
+                d = mean_diff_ci(seed_values(table.seeds(low, c), key), seed_values(table.seeds(high, c), key),
+                                 fixed_a=not _learned(low), fixed_b=not _learned(high))
+                if d is None:
+                    continue
+                verdict = ("no spread" if not d["spread"] else "holds" if d["ci_low"] > 0
+                           else "reversed" if d["ci_high"] < 0 else "not separated")
+                rows.append({"metric": key, "config": c, "lower": low, "higher": high, **d, "verdict": verdict})
     return rows
 
 
