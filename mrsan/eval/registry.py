@@ -9,6 +9,8 @@ name            loader                                      env overrides
 ==============  ==========================================  =====================================
 ``orca``        ``baselines.orca:load_policy``              —
 ``orca-full``   ``baselines.orca:load_policy``              ``perception: full`` (privileged)
+``scripted``    ``baselines.scripted:load_policy``          — (hand-written, FOV only)
+``scripted-macro`` ``baselines.scripted:load_macro_policy`` — (the same, macro waypoints)
 ``cadrl``       ``baselines.cadrl:load_policy``             —
 ``cadrl-full``  ``baselines.cadrl:load_policy``             ``perception: full`` (privileged)
 ``samarl-ppo``  ``mrsan.eval.learned:load_policy``         —
@@ -129,6 +131,8 @@ def load_policy(name: str, checkpoint: str | None, env_cfg: EnvConfig):
 _MARL = "mrsan.eval.learned:load_policy"
 register("orca", "baselines.orca:load_policy", label="ORCA")
 register("orca-full", "baselines.orca:load_policy", env_overrides=FULL_VIEW, label="ORCA (full view)")
+register("scripted", "baselines.scripted:load_policy", label="Hand-written (FOV)")
+register("scripted-macro", "baselines.scripted:load_macro_policy", label="Hand-written (FOV, macro actions)")
 register("cadrl", "baselines.cadrl:load_policy", label="CADRL", learned=True)
 register("cadrl-full", "baselines.cadrl:load_policy", env_overrides=FULL_VIEW,
          label="CADRL (full view)", learned=True)
