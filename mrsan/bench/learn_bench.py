@@ -9,6 +9,14 @@ not reached), the best and the final point, and env-steps/s. Results are merged 
 ``results/bench/learn.json`` under their label (so an A/B of two settings sits side by side)
 and drawn in ``results/figures/learning_ladder.png``.
 
+Each record also holds ``diagnostics``: the behaviour diagnostics (:mod:`mrsan.eval.behaviour`)
+of the run's best policy (``best/``, else ``final/``) on the stage's validation cases: where the
+robots drive (median distance from the centre, share of robot-time in the humans' band),
+collisions in the first second against the start floor, human collisions never seen, timeouts,
+waypoint directions. They cost seconds per run (measured: 4 s for the 64 cases of 90° 10&5,
+6 s with loading, on a shared 2-core machine) and are kept in the run folder (``diagnostics.json``), so reading a
+finished run back does not play them again. ``--report`` shows the key columns.
+
 Run folders live under ``runs/bench_learn/<label>/`` (not committed): an interrupted benchmark
 resumes every run from its checkpoint, and a finished run is read back, not retrained.
 """
@@ -119,6 +127,42 @@ def summarize_run(run_dir: Path) -> dict:
             "curve": curve[cols].astype(float).round(4).to_dict(orient="list")}
 
 
+DIAGNOSTICS_FILE = "diagnostics.json"
+
+
+def run_diagnostics(run_dir: Path, env: dict, episodes: int) -> dict | None:
+    """Behaviour diagnostics of the run's best policy (else its final one) on the stage's
+    validation cases (``episodes`` of them, as in training); None when the run has no policy.
+    Cached in ``run_dir/diagnostics.json`` for that policy and those cases."""
+    import time
+
+    from mrsan.env.config import make_env_config
+    from mrsan.eval.behaviour import behaviour_records, start_floor, summarize_behaviour
+    from mrsan.marl.validation import validation_seeds
+
+    which = next((w for w in ("best", "final") if (run_dir / w / "policy.zip").is_file()), None)
+    if which is None or episodes < 1:
+        return None
+    meta = json.loads((run_dir / which / "policy.json").read_text())
+    key = {"policy": which, "policy_env_steps": meta.get("env_steps"), "cases": "validation", "episodes": int(episodes)}
+    cache = run_dir / DIAGNOSTICS_FILE
+    if cache.is_file():
+        old = json.loads(cache.read_text())
+        if {k: old.get(k) for k in key} == key:
+            return old
+    from mrsan.eval.learned import load_policy
+
+    t0 = time.perf_counter()
+    env_cfg = make_env_config(env)
+    policy = load_policy(str(run_dir / which), env_cfg)
+    seeds = [int(s) for s in validation_seeds(env_cfg, int(episodes))]
+    rec = behaviour_records(policy, env_cfg.replace(action_mode=policy.action_mode), seeds)
+    out = dict(key, **summarize_behaviour(rec, start_floor(env_cfg, seeds)),
+               seconds=round(time.perf_counter() - t0, 2))
+    write_json(cache, out)
+    return out
+
+
 def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, runs_root: Path, *,
             env_steps: int | None, eval_every: int | None, eval_episodes: int) -> dict:
     from mrsan.experiment import load_experiment
@@ -150,6 +194,9 @@ def run_one(stage: Stage, method: str, seed: int, label: str, sections: dict, ru
     record = summarize_run(run_dir)
     record.update(label=label, method=method, stage=stage.name, seed=seed,
                   settings={k: resolved[k] for k in ("model", "ppo", "train")})
+    diagnostics = run_diagnostics(run_dir, resolved["env"], int(resolved["train"]["eval_episodes"]))
+    if diagnostics is not None:
+        record["diagnostics"] = diagnostics
     return record
 
 
@@ -209,23 +256,54 @@ def plot_ladder(results: dict, path: Path) -> Path:
 
 
 def format_table(records: list[dict]) -> str:
+    """One line per run; the last four columns are its best policy's diagnostics on the validation
+    cases (median distance from the centre, % in the band, % first-second collisions / the start
+    floor's %, % of human hits never seen)."""
     lines = [f"{'stage':5s} {'label':14s} {'method':12s} {'seed':>4s} {'best %':>7s} {'final %':>7s} "
-             f"{'to 50 %':>10s} {'to 80 %':>10s} {'env-steps/s':>11s}"]
+             f"{'to 50 %':>10s} {'to 80 %':>10s} {'env-steps/s':>11s} {'r med':>6s} {'band %':>6s} "
+             f"{'1st-s / floor %':>15s} {'unseen %':>8s}"]
     for r in records:
         reach = lambda t: "-" if r["reach"][t] is None else f"{r['reach'][t]['env_steps'] / 1e3:.0f}k"  # noqa: E731
+        med, band, first, unseen = diagnostics_columns([r])
+        first = first.replace(" (", " / ").rstrip(")")
         lines.append(f"{r['stage']:5s} {r['label']:14s} {r['method']:12s} {r['seed']:4d} "
                      f"{100 * r['best']['success_rate']:7.1f} {100 * r['final']['success_rate']:7.1f} "
-                     f"{reach('50'):>10s} {reach('80'):>10s} {r['env_steps_per_s']:11.0f}")
+                     f"{reach('50'):>10s} {reach('80'):>10s} {r['env_steps_per_s']:11.0f} {med:>6s} {band:>6s} "
+                     f"{first:>15s} {unseen:>8s}")
     return "\n".join(lines)
+
+
+def diagnostics_columns(runs: list[dict]) -> list[str]:
+    """The --report's behaviour columns, means over the runs that have diagnostics (best policy,
+    validation cases): median distance from the centre (m), % of robot-time in the humans' band,
+    % first-second collisions (the start floor's %), % of human hits by a never-seen human."""
+    import numpy as np
+
+    diags = [r["diagnostics"] for r in runs if r.get("diagnostics")]
+
+    def mean(get, scale=1.0, fmt="{:.1f}"):
+        vals = [get(d) for d in diags]
+        vals = [v for v in vals if v is not None]
+        return fmt.format(scale * float(np.mean(vals))) if vals else "-"
+
+    if not diags:
+        return ["-"] * 4
+    return [mean(lambda d: d["radius"]["median"], fmt="{:.2f}"),
+            mean(lambda d: d["band"]["share_inside"], 100),
+            f"{mean(lambda d: d['first_second']['collision_rate'], 100)} "
+            f"({mean(lambda d: d['first_second'].get('floor_rate'), 100)})",
+            mean(lambda d: d["human_collisions"]["never_seen_share"], 100)]
 
 
 def summary_markdown(results: dict) -> str:
     """Per (stage, label, method): seeds, mean best and final validation success, collapse,
-    env steps to 50 % / 80 % (runs that reached it), env-steps/s — as a Markdown table."""
+    env steps to 50 % / 80 % (runs that reached it), env-steps/s, and the best policies' behaviour
+    diagnostics on the validation cases (:func:`diagnostics_columns`) — as a Markdown table."""
     import numpy as np
 
-    rows = ["| stage | variant | method | seeds | best % (mean, per seed) | final % (mean) | to 50 % | to 80 % | env-steps/s |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| stage | variant | method | seeds | best % (mean, per seed) | final % (mean) | to 50 % | to 80 % "
+            "| env-steps/s | median r (m) | in band % | 1st-s coll. % (floor %) | human hits never seen % |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict[tuple, list[dict]] = {}
     for r in results["runs"]:
         groups.setdefault((r["stage"], r["label"], r["method"]), []).append(r)
@@ -239,7 +317,8 @@ def summary_markdown(results: dict) -> str:
         final = [100 * r["final"]["success_rate"] for r in runs]
         rows.append(f"| {stage} | {label} | {method} | {len(runs)} | {np.mean(best):.1f} "
                     f"({', '.join(f'{b:.0f}' for b in best)}) | {np.mean(final):.1f} | {reach(runs, '50')} | "
-                    f"{reach(runs, '80')} | {np.mean([r['env_steps_per_s'] for r in runs]):.0f} |")
+                    f"{reach(runs, '80')} | {np.mean([r['env_steps_per_s'] for r in runs]):.0f} | "
+                    f"{' | '.join(diagnostics_columns(runs))} |")
     return "\n".join(rows)
 
 
