@@ -14,7 +14,8 @@ other agent, composed over several neighbours by a minimum, and a one-step looka
   16 headings uniform in [0, 2π) (holonomic, world frame) = 81.
 * **lookahead**: the robot moves with the action's ideal velocity for one Δt; every agent it
   *sees* in its own current frame (humans and other robots inside its FOV and range, from the
-  observation masks — no ``global``, no simulator peek) moves with constant velocity. The
+  observation masks — no ``global``, no simulator peek; under ``perception: belief`` the
+  masks include believed agents at their extrapolated positions) moves with constant velocity. The
   action's value is ``R(s') + γ^{Δt·v_pref} · min_j V(s', õ'_j)``, or just ``R(s')`` when the
   lookahead predicts a terminal event (goal reached or collision): a parked or collided robot
   gets nothing more in this env (CrowdNav always bootstraps; we do not add value past a
@@ -297,8 +298,8 @@ def neighbour_states(obs: Mapping[str, LocalObs], agents: list[str], env_cfg: En
         selfs[r] = s
         hm = np.asarray(o["humans_mask"][-1]) > 0.5
         rm = np.asarray(o["robots_mask"][-1]) > 0.5
-        others[r, :M] = o["humans"][-1]
-        others[r, M:] = o["robots"][-1]
+        others[r, :M] = o["humans"][-1][:, :5]  # px, py, vx, vy, radius (belief rows have 7)
+        others[r, M:] = o["robots"][-1][:, :5]
         others[r, :, :2] += s[:2]
         mask[r, :M] = hm
         mask[r, M:] = rm

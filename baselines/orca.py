@@ -7,7 +7,9 @@ its current frame (history slot L−1) out of
   v_pref, θ) and a preferred velocity toward its goal at v_pref, slowing down linearly
   within 1 m of it (CrowdNav's ORCA);
 * every *visible* human and robot (mask = 1): relative position, world-frame velocity,
-  radius.
+  radius (columns 0–4 of its row). Under ``perception: belief`` the mask is 1 for a
+  believed entity too (seen before, not forgotten), so ORCA also avoids where it believes
+  an unseen agent to be, at its last seen velocity.
 
 Everyone gets the ORCA radius r + 0.01 + safety_space (0.15 m) and the humans' ORCA
 parameters (``orca_neighbor_dist``, ``orca_max_neighbors``, ``orca_time_horizon``); the
@@ -39,8 +41,9 @@ ORCA_RADIUS_PAD = 0.01  # CrowdNav's ORCA radius = r + 0.01 + safety_space
 
 @njit(cache=True)
 def _append_visible(entities, mask, pad, v_pref, pos, vel, pref, radius, max_speed, n):
-    """Append the visible rows of ``entities`` ([K, 5] relative) as ORCA agents from slot n;
-    their preferred velocity is their current one. Returns the next free slot."""
+    """Append the visible rows of ``entities`` ([K, D] relative, D = 5 or 7; columns 0–4
+    read) as ORCA agents from slot n; their preferred velocity is their current one.
+    Returns the next free slot."""
     for j in range(entities.shape[0]):
         if mask[j] > 0.5:
             pos[n, 0] = entities[j, 0]
@@ -62,8 +65,8 @@ def orca_desired_velocity(self_vec, humans, humans_mask, robots, robots_mask, pa
                           s_idx, s_dist, s_lines):
     """New ORCA velocity (vx, vy) of the robot whose current frame is given.
 
-    self_vec [9]; humans [M, 5], humans_mask [M]; robots [K, 5], robots_mask [K] (one
-    frame, relative positions). pos … out_vel are [1+M+K, 2] / [1+M+K] work arrays,
+    self_vec [9]; humans [M, D], humans_mask [M]; robots [K, D], robots_mask [K] (one
+    frame, relative positions; D = 5, or 7 under ``belief``). pos … out_vel are [1+M+K, 2] / [1+M+K] work arrays,
     s_* the ORCA scratch; nothing is allocated here.
     """
     v_pref = self_vec[7]

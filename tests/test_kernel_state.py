@@ -5,19 +5,19 @@ import inspect
 import numpy as np
 
 from mrsan.env.config import EnvConfig
-from mrsan.env.world import (BatchedWorld, CrowdScratch, Decision, Episode, Humans, KernelState,
+from mrsan.env.world import (BatchedWorld, Belief, CrowdScratch, Decision, Episode, Humans, KernelState,
                              Observations, Robots, Trace, _reset_state, _step_kernel)
 
 OBS_KEY = {"self_": "self", "global_": "global"}  # Observations field -> world.obs key
 CONTAINERS = dict(robots=Robots, humans=Humans, decision=Decision, episode=Episode,
-                  crowd_scratch=CrowdScratch, trace=Trace)
+                  crowd_scratch=CrowdScratch, trace=Trace, belief=Belief)
 ATTRIBUTE = dict(crowd_scratch="scratch")  # KernelState field -> world attribute
 
 
 def test_the_kernel_gets_the_worlds_own_arrays_in_field_order():
     w = BatchedWorld(EnvConfig(num_robots=3), 2, record=True)
     assert KernelState._fields == ("robots", "humans", "observations", "decision", "episode",
-                                   "crowd_scratch", "trace")
+                                   "crowd_scratch", "trace", "belief")
     for name, plain in w._kernel_args._asdict().items():
         assert type(plain) is tuple, name
         if name == "observations":
@@ -46,3 +46,5 @@ def test_container_dtypes_and_shapes():
     assert w.episode.collision.dtype == np.int8 and w.episode.t.dtype == np.int64
     assert w.decision.steps_done.shape == (2,) and w.trace.robots.shape[1] == 1  # no record
     assert all(a.dtype == np.float32 for a in w.obs.values())
+    assert w.belief.humans.shape == (2, 3, 4, 7) and w.belief.robots.shape == (2, 3, 2, 7)
+    assert w.belief.humans.dtype == np.float64

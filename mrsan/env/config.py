@@ -49,7 +49,10 @@ class EnvConfig:
     # --- perception / observations (SPEC §4, §6) ---
     fov_deg: float = 90.0
     sensor_range: float = 10.0
-    perception: Literal["fov", "full"] = "fov"
+    # fov: what the wedge and range show now; full: everything within range (privileged);
+    # belief: fov plus each unseen agent's last seen state, extrapolated, for belief_forget_s
+    perception: Literal["fov", "full", "belief"] = "fov"
+    belief_forget_s: float = 3.0
     history: int = 5
     # --- reward (SPEC §5) ---
     gamma: float = 0.99
@@ -69,6 +72,7 @@ class EnvConfig:
         need(self.num_humans >= 0, "num_humans", "need 0 or more humans")
         need(0.0 < self.fov_deg <= 360.0, "fov_deg", "FOV must be in (0, 360] degrees")
         need(self.sensor_range > 0, "sensor_range", "must be > 0")
+        need(self.belief_forget_s > 0, "belief_forget_s", "must be > 0")
         need(self.time_step > 0, "time_step", "must be > 0")
         need(self.time_limit >= self.time_step, "time_limit", "must be >= time_step")
         need(self.decision_interval >= 1, "decision_interval", "must be >= 1")

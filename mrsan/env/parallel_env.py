@@ -58,7 +58,8 @@ class CircleCrossingEnv(ParallelEnv):
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self.agents: list[str] = []
         self.world = BatchedWorld(self.cfg, 1, record=render_mode is not None)
-        self._obs_spaces = {a: observation_space(n, self.cfg.num_humans, self.cfg.history)
+        self._obs_spaces = {a: observation_space(n, self.cfg.num_humans, self.cfg.history,
+                                                 perception=self.cfg.perception)
                             for a in self.possible_agents}
         self.state_space = state_space(n, self.cfg.num_humans)
         self._state_dim = state_dim(n, self.cfg.num_humans)

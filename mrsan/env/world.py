@@ -9,8 +9,9 @@ The PettingZoo env wraps one of these with E = 1; benchmarks and batched adapter
 
 The state lives in named containers (``typing.NamedTuple``s of arrays, one per role), the
 world's attributes: ``world.robots``, ``world.humans``, ``world.decision`` (per-decision
-outputs), ``world.episode`` (per-episode accumulators), ``world.scratch`` (ORCA work arrays)
-and ``world.trace`` (recorded trajectories); ``world.obs`` keeps the observation buffers
+outputs), ``world.episode`` (per-episode accumulators), ``world.scratch`` (ORCA work arrays),
+``world.trace`` (recorded trajectories) and ``world.belief`` (each robot's belief state
+about the others under ``perception: belief``); ``world.obs`` keeps the observation buffers
 keyed like the observation space, and the kernels see them as ``Observations``.
 ``RobotScratch`` holds the per-call work arrays ``_step_kernel`` allocates itself.
 Python hands the containers to the kernels as plain tuples (``world._kernel_args``, a
@@ -33,7 +34,8 @@ from numba import njit
 
 from mrsan.env.actions import check_finite_actions
 from mrsan.env.config import EnvConfig
-from mrsan.env.observations import allocate_buffers, write_frame
+from mrsan.env.observations import (BELIEF_STATE_DIM, allocate_buffers, robot_slots, write_belief,
+                                    write_frame)
 from mrsan.env.reward import robot_reward
 from mrsan.sim.dynamics import robot_step, track_velocity, waypoint_velocity
 from mrsan.sim.orca import make_orca_scratch, orca_crowd_step
@@ -43,7 +45,11 @@ from mrsan.sim.scenarios import new_human_goal, sample_circle_crossing
 (P_DT, P_AMAX, P_MAXTURN, P_RMIN, P_ROTSPEED, P_HUM_VPREF, P_HUM_ORCA_R, P_NDIST, P_MAXN,
  P_THORIZON, P_CIRCLE, P_NOISE, P_GOALCHG, P_FOV_HALF, P_RANGE, P_FULL, P_GAMMA, P_R_ALL,
  P_R_GOAL, P_R_COLL, P_DISC, P_DISC_MIN, P_PROG, P_WP_R, P_MAX_STEPS, P_T, P_MACRO,
- N_PARAMS) = range(28)
+ P_BELIEF, P_FORGET, P_BCLAMP, N_PARAMS) = range(31)
+
+#: Margin (m) beyond circle_radius + spawn_noise within which a human's believed position is
+#: kept (``perception: belief``): humans walk between points of the spawn circle.
+BELIEF_CLAMP_MARGIN = 0.25
 
 # collision flags per robot
 COLL_HUMAN = 1
@@ -81,8 +87,8 @@ class Humans(NamedTuple):
 class Observations(NamedTuple):
     """The float32 observation buffers, one per ``world.obs`` key (``self_`` is "self",
     ``global_`` is "global"): ``self_`` [E, N, L, 9], ``self_mask`` [E, N, L],
-    ``humans`` [E, N, L, M, 5], ``humans_mask`` [E, N, L, M], ``robots`` [E, N, L, K, 5],
-    ``robots_mask`` [E, N, L, K], ``global_`` [E, N, G]."""
+    ``humans`` [E, N, L, M, D], ``humans_mask`` [E, N, L, M], ``robots`` [E, N, L, K, D],
+    ``robots_mask`` [E, N, L, K], ``global_`` [E, N, G]; D = 5, or 7 under ``belief``."""
     self_: np.ndarray
     self_mask: np.ndarray
     humans: np.ndarray
@@ -90,6 +96,14 @@ class Observations(NamedTuple):
     robots: np.ndarray
     robots_mask: np.ndarray
     global_: np.ndarray
+
+
+class Belief(NamedTuple):
+    """Each robot's belief state (``perception: belief``; kept at zero otherwise):
+    ``humans`` [E, N, M, 7] about every human, ``robots`` [E, N, K, 7] about every other
+    robot (slot k as in ``robots``), columns ``B_*`` of :mod:`mrsan.env.observations`."""
+    humans: np.ndarray
+    robots: np.ndarray
 
 
 class Decision(NamedTuple):
@@ -158,6 +172,7 @@ class KernelState(NamedTuple):
     episode: tuple
     crowd_scratch: tuple
     trace: tuple
+    belief: tuple
 
 
 def kernel_params(cfg: EnvConfig) -> np.ndarray:
@@ -189,6 +204,9 @@ def kernel_params(cfg: EnvConfig) -> np.ndarray:
     p[P_MAX_STEPS] = cfg.max_steps
     p[P_T] = cfg.steps_per_decision
     p[P_MACRO] = 1.0 if cfg.action_mode == "macro" else 0.0
+    p[P_BELIEF] = 1.0 if cfg.perception == "belief" else 0.0
+    p[P_FORGET] = cfg.belief_forget_s
+    p[P_BCLAMP] = cfg.circle_radius + cfg.spawn_noise + BELIEF_CLAMP_MARGIN
     return p
 
 
@@ -409,6 +427,12 @@ def _step_kernel(P, actions, live, state, record):
                     hum.pos, hum.vel, hum.radius, P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0.0,
                     obs.self_, obs.self_mask, obs.humans, obs.humans_mask, obs.robots,
                     obs.robots_mask, obs.global_)
+        if P[P_BELIEF] > 0.0:
+            bel = Belief(*st.belief)
+            write_belief(e, t[e], P[P_DT], P[P_FORGET], P[P_BCLAMP], P[P_FOV_HALF], P[P_RANGE],
+                         rob.pos, rob.vel, rob.theta, rob.radius, hum.pos, hum.vel, hum.radius,
+                         obs.humans, obs.humans_mask, obs.robots, obs.robots_mask,
+                         bel.humans, bel.robots)
 
 
 @njit(cache=True)
@@ -486,7 +510,7 @@ class BatchedWorld:
             discomfort_distance_sum=np.zeros((E, N), f),  # Σ d over discomfort steps
             path_length=np.zeros((E, N), f), jerk_sum=np.zeros((E, N), f),
             reach_step=np.full((E, N), -1, np.int64), t=np.zeros(E, np.int64))
-        self.obs = o = allocate_buffers(E, N, M, L)  # keyed like the observation space
+        self.obs = o = allocate_buffers(E, N, M, L, cfg.perception)  # keyed like the observation space
         obs_view = Observations(
             self_=o["self"], self_mask=o["self_mask"], humans=o["humans"],
             humans_mask=o["humans_mask"], robots=o["robots"], robots_mask=o["robots_mask"],
@@ -494,11 +518,13 @@ class BatchedWorld:
         self.record = bool(record)
         S = cfg.max_steps + 1 if record else 1
         self.trace = Trace(robots=np.zeros((E, S, N, 5), f), humans=np.zeros((E, S, M, 4), f))
+        self.belief = Belief(humans=np.zeros((E, N, M, BELIEF_STATE_DIM), f),
+                             robots=np.zeros((E, N, robot_slots(N), BELIEF_STATE_DIM), f))
         self._kernel_args = KernelState(
             robots=tuple(self.robots), humans=tuple(self.humans),
             observations=tuple(obs_view), decision=tuple(self.decision),
             episode=tuple(self.episode), crowd_scratch=tuple(self.scratch),
-            trace=tuple(self.trace))
+            trace=tuple(self.trace), belief=tuple(self.belief))
         self._kernel_state = tuple(self._kernel_args)  # what _step_kernel takes
 
     # ----------------------------------------------------------------- reset
@@ -520,6 +546,13 @@ class BatchedWorld:
         write_frame(e, r.pos, r.vel, r.theta, r.goal, r.radius, r.v_pref, r.reached, h.pos, h.vel,
                     h.radius, P[P_FOV_HALF], P[P_RANGE], P[P_FULL] > 0.0, o.self_, o.self_mask,
                     o.humans, o.humans_mask, o.robots, o.robots_mask, o.global_)
+        if P[P_BELIEF] > 0.0:
+            b = self.belief
+            b.humans[e] = 0.0
+            b.robots[e] = 0.0
+            write_belief(e, self.episode.t[e], P[P_DT], P[P_FORGET], P[P_BCLAMP], P[P_FOV_HALF],
+                         P[P_RANGE], r.pos, r.vel, r.theta, r.radius, h.pos, h.vel, h.radius,
+                         o.humans, o.humans_mask, o.robots, o.robots_mask, b.humans, b.robots)
         if self.record:
             self.trace.robots[e] = 0.0
             self.trace.humans[e] = 0.0

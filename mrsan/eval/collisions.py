@@ -18,6 +18,16 @@ from typing import Any
 import numpy as np
 
 from mrsan.env.config import EnvConfig
+from mrsan.env.observations import E_VISIBLE
+
+
+def _seen(rows, mask) -> np.ndarray:
+    """Slots visible in the frame(s) of ``rows`` [..., D] / ``mask`` [...]: the mask, and under
+    ``perception: belief`` (7-wide rows, whose mask also covers believed, unseen slots) the
+    visible column too."""
+    seen = np.asarray(mask) > 0.5
+    rows = np.asarray(rows)
+    return seen & (rows[..., E_VISIBLE] > 0.5) if rows.shape[-1] > E_VISIBLE else seen
 
 
 def _bearing_deg(dx: float, dy: float, heading: float) -> float:
@@ -48,9 +58,9 @@ def collision_records(method: str, checkpoint: str | None, env_cfg: EnvConfig, s
         while env.agents:
             local = strip_global(obs)
             for i, a in enumerate(agents):
-                seen_ever[i] |= np.asarray(local[a]["humans_mask"][-1]) > 0.5
-            before = {a: (np.asarray(local[a]["humans_mask"][-1]) > 0.5,
-                          np.asarray(local[a]["humans_mask"]).max(axis=0) > 0.5) for a in agents}
+                seen_ever[i] |= _seen(local[a]["humans"][-1], local[a]["humans_mask"][-1])
+            before = {a: (_seen(local[a]["humans"][-1], local[a]["humans_mask"][-1]),
+                          _seen(local[a]["humans"], local[a]["humans_mask"]).any(axis=0)) for a in agents}
             actions = policy.act(local)
             obs, _, _, _, infos = env.step(actions)
             decision += 1

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from mrsan.env.config import EnvConfig
+from mrsan.env.observations import entity_dim
 from mrsan.eval.policy import LocalObs, Policy
 from mrsan.marl.checkpoint import load_policy_checkpoint
 
@@ -39,6 +40,12 @@ class LearnedPolicy(Policy):
             if trained.get(key) != getattr(env_cfg, key):
                 raise ValueError(f"checkpoint {self.source} was trained with {key}={trained.get(key)!r} "
                                  f"but the env has {key}={getattr(env_cfg, key)!r}")
+        # fov and full share a layout; belief's entity rows are wider (age, visible)
+        was = trained.get("perception", "fov")
+        if entity_dim(was) != entity_dim(env_cfg.perception):
+            raise ValueError(f"checkpoint {self.source} was trained with perception={was!r} but the env has "
+                             f"perception={env_cfg.perception!r} (entity rows {entity_dim(was)} vs "
+                             f"{entity_dim(env_cfg.perception)} wide)")
 
     def reset(self, env_cfg: EnvConfig) -> None:
         self.check_env(env_cfg)

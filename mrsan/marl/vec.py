@@ -69,7 +69,8 @@ class JointStateObservations(BaseParallelWrapper):
         cfg = env.unwrapped.cfg
         self._ids = np.eye(cfg.num_robots, dtype=np.float32)
         self._index = {a: i for i, a in enumerate(env.possible_agents)}
-        self._space = observation_space(cfg.num_robots, cfg.num_humans, cfg.history, with_global=True)
+        self._space = observation_space(cfg.num_robots, cfg.num_humans, cfg.history, with_global=True,
+                                        perception=cfg.perception)
 
     def observation_space(self, agent):
         return self._space
@@ -100,7 +101,8 @@ class TeamVecEnv(VecEnv):
         agent = template.possible_agents[0]
         self.render_mode = None
         super().__init__(num_copies * cfg.num_robots,
-                         observation_space(cfg.num_robots, cfg.num_humans, cfg.history, with_global=True),
+                         observation_space(cfg.num_robots, cfg.num_humans, cfg.history, with_global=True,
+                                           perception=cfg.perception),
                          unbounded_action_space(template.action_space(agent)))
         self._pending_seed: int | None = None
         self._actions: np.ndarray | None = None

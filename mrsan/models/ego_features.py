@@ -11,7 +11,7 @@ from typing import Any, Mapping
 
 import torch
 
-from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VX, E_VY, HUMANS_KEY, HUMANS_MASK_KEY, ROBOTS_KEY,
+from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VX, E_VY, ENTITY_DIM, HUMANS_KEY, HUMANS_MASK_KEY, ROBOTS_KEY,
                                     ROBOTS_MASK_KEY, S_GX, S_GY, S_PX, S_PY, S_RADIUS, S_THETA, S_VPREF, S_VX,
                                     S_VY, SELF_KEY, SELF_MASK_KEY)
 
@@ -22,6 +22,13 @@ ENTITY_FEAT_DIM = 11
 F_REL_X, F_REL_Y = 0, 4
 
 
+def entity_feat_dim(entity_dim: int = ENTITY_DIM) -> int:
+    """Width of an entity feature row for observation rows ``entity_dim`` wide: the 11
+    derived columns, plus the rows' columns past the first 5 (under ``perception: belief``
+    age and visible), passed through (``ObsDims.entity_dim`` gives ``entity_dim``)."""
+    return ENTITY_FEAT_DIM + int(entity_dim) - ENTITY_DIM
+
+
 def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
     """Derived, egocentric features for the extractors (torch tensors, batch first).
 
@@ -29,8 +36,9 @@ def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
     network. Every vector is rotated into the robot's *current* heading frame
     (theta at frame L-1), the frame its macro-action waypoints live in.
 
-    Returns ``(self_feat [B, L, 14], self_mask [B, L], human_feat [B, L, M, 11],
-    human_mask [B, L, M], robot_feat [B, L, K, 11], robot_mask [B, L, K])``, masks as
+    Returns ``(self_feat [B, L, 14], self_mask [B, L], human_feat [B, L, M, F],
+    human_mask [B, L, M], robot_feat [B, L, K, F], robot_mask [B, L, K])``, F = 11 (13 with
+    belief rows), masks as
     float {0, 1}; entity masks are ANDed with ``self_mask``.
 
     Self features per frame (columns): x then y components of (goal g-p_t, velocity,
@@ -38,7 +46,9 @@ def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
     cos/sin(theta_t - theta_now) (2), radius, v_pref (2).
     Entity features per frame: x then y components of (relative position, velocity,
     position relative to the robot's *current* position, velocity relative to the
-    robot) (8), centre distance, surface distance, radius (3).
+    robot) (8), centre distance, surface distance, radius (3); then, for entity rows wider
+    than 5 (``perception: belief``), their extra columns as they are (age, visible), so an
+    entity feature row is ``entity_feat_dim(D)`` wide.
     """
     sm = obs[SELF_MASK_KEY].float()
     smu = sm.unsqueeze(-1)
@@ -72,7 +82,10 @@ def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
         qx, qy = c4 * ex + s4 * ey, c4 * ey - s4 * ex  # rotated rel, v
         d = torch.sqrt((e[..., E_PX : E_PY + 1] ** 2).sum(-1, keepdim=True) + eps)
         rad = e[..., E_RADIUS : E_RADIUS + 1]
-        f = torch.cat([qx, qx + off_x, qy, qy + off_y, d, d - rad - self_r, rad], dim=-1) * mu
+        parts = [qx, qx + off_x, qy, qy + off_y, d, d - rad - self_r, rad]
+        if e.shape[-1] > ENTITY_DIM:  # static: belief rows' age and visible columns (already masked)
+            parts.append(e[..., ENTITY_DIM:])
+        f = torch.cat(parts, dim=-1) * mu
         return f, m
 
     hf, hm = entity(HUMANS_KEY, HUMANS_MASK_KEY)

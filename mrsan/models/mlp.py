@@ -16,7 +16,7 @@ from torch import nn
 
 from mrsan.env.observations import (E_PX, E_PY, ENTITY_DIM, GLOBAL_KEY, HUMANS_KEY, ROBOT_GLOBAL_DIM, S_GX, S_GY,
                                     S_PX, S_PY, S_THETA)
-from mrsan.models.ego_features import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features
+from mrsan.models.ego_features import SELF_FEAT_DIM, ego_features, entity_feat_dim
 from mrsan.models.obs_layout import obs_dims, split_global
 
 #: Columns the critic derives per robot row: goal offset g - p (2), its length, cos/sin(θ).
@@ -54,7 +54,7 @@ class MLPExtractor(BaseFeaturesExtractor):
         super().__init__(observation_space, net_arch[-1] if net_arch else 1)
         dims = obs_dims(observation_space)
         hist, m, k = dims.history, dims.num_humans, dims.num_other
-        self.input_dim = hist * (SELF_FEAT_DIM + 1) + hist * (m + k) * (ENTITY_FEAT_DIM + 1)
+        self.input_dim = hist * (SELF_FEAT_DIM + 1) + hist * (m + k) * (entity_feat_dim(dims.entity_dim) + 1)
         self.net = _mlp(self.input_dim, net_arch, activation_fn)
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:

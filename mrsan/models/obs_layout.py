@@ -17,8 +17,8 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 from gymnasium import spaces
 
-from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VX, E_VY, ENTITY_DIM, GLOBAL_KEY, HUMANS_KEY,
-                                    LOCAL_KEYS, ROBOT_GLOBAL_DIM, ROBOTS_KEY, S_GX, S_GY, S_PX, S_PY, S_RADIUS,
+from mrsan.env.observations import (BELIEF_ENTITY_DIM, E_AGE, E_PX, E_PY, E_RADIUS, E_VISIBLE, E_VX, E_VY,
+                                    ENTITY_DIM, GLOBAL_KEY, HUMANS_KEY, LOCAL_KEYS, ROBOT_GLOBAL_DIM, ROBOTS_KEY, S_GX, S_GY, S_PX, S_PY, S_RADIUS,
                                     S_THETA, S_VPREF, S_VX, S_VY, SELF_DIM, SELF_KEY, SELF_MASK_KEY, HUMANS_MASK_KEY,
                                     ROBOTS_MASK_KEY, global_dim)
 
@@ -41,17 +41,20 @@ class ObsDims:
     num_humans: int  # M
     num_other: int  # K
     num_robots: int | None  # N (None when the space has no ``global`` to read it from)
+    entity_dim: int = ENTITY_DIM  # D, width of a humans / robots row (7 under perception: belief)
 
 
 def obs_dims(space: spaces.Dict) -> ObsDims:
-    """Read L, M, K (and N, from ``global`` when present) off a layout space."""
+    """Read L, M, K, D (and N, from ``global`` when present) off a layout space."""
     missing = [k for k in LOCAL_KEYS if k not in space.spaces]
     if missing:
         raise ValueError(f"observation space lacks keys {missing}; has {list(space.spaces)}")
     hist, m, e = space[HUMANS_KEY].shape
-    if e != ENTITY_DIM or space[SELF_KEY].shape != (hist, SELF_DIM):
+    if e not in (ENTITY_DIM, BELIEF_ENTITY_DIM) or space[SELF_KEY].shape != (hist, SELF_DIM):
         raise ValueError(f"unexpected shapes: self {space[SELF_KEY].shape}, humans {space[HUMANS_KEY].shape}")
     k = space[ROBOTS_KEY].shape[1]
+    if space[ROBOTS_KEY].shape != (hist, k, e):
+        raise ValueError(f"unexpected shapes: humans {space[HUMANS_KEY].shape}, robots {space[ROBOTS_KEY].shape}")
     n = None
     if GLOBAL_KEY in space.spaces:
         g = space[GLOBAL_KEY].shape[0]
@@ -59,7 +62,8 @@ def obs_dims(space: spaces.Dict) -> ObsDims:
         if rest <= 0 or rest % (ROBOT_GLOBAL_DIM + 1):
             raise ValueError(f"global width {g} does not fit N*10 + {m}*5 + N")
         n = rest // (ROBOT_GLOBAL_DIM + 1)
-    return ObsDims(history=int(hist), num_humans=int(m), num_other=int(k), num_robots=None if n is None else int(n))
+    return ObsDims(history=int(hist), num_humans=int(m), num_other=int(k), num_robots=None if n is None else int(n),
+                   entity_dim=int(e))
 
 
 class GlobalParts(NamedTuple):
@@ -95,9 +99,10 @@ def sample_observation(
     """A random observation that obeys the layout's invariants (for tests and benchmarks).
 
     Frames before a random start are padded (zeros, ``self_mask`` 0; the current frame
-    always exists); entity slots are visible with probability ``p_visible`` on existing
-    frames and zero where masked. ``global`` (if in the space) is random with a valid
-    one-hot id.
+    always exists); entity slots are valid with probability ``p_visible`` on existing
+    frames and zero where masked; with 7-wide (belief) rows a valid slot is visible now or
+    believed (age in (0, 3] s) by a coin flip. ``global`` (if in the space) is random with a
+    valid one-hot id.
     """
     dims = obs_dims(space)
     hist, m, k = dims.history, dims.num_humans, dims.num_other
@@ -116,10 +121,13 @@ def sample_observation(
 
     def entities(count: int) -> tuple[np.ndarray, np.ndarray]:
         mask = (rng.random(bs + (hist, count)) < p_visible).astype(f32) * self_mask[..., None]
-        e = np.empty(bs + (hist, count, ENTITY_DIM), f32)
+        e = np.empty(bs + (hist, count, dims.entity_dim), f32)
         e[..., [E_PX, E_PY]] = rng.uniform(-arena, arena, bs + (hist, count, 2))
         e[..., [E_VX, E_VY]] = rng.uniform(-1, 1, bs + (hist, count, 2))
         e[..., E_RADIUS] = 0.3
+        if dims.entity_dim == BELIEF_ENTITY_DIM:
+            e[..., E_VISIBLE] = rng.random(bs + (hist, count)) < 0.5
+            e[..., E_AGE] = (1.0 - e[..., E_VISIBLE]) * rng.uniform(0.25, 3.0, bs + (hist, count))
         return e * mask[..., None], mask
 
     humans, humans_mask = entities(m)

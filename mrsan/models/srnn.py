@@ -27,7 +27,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from mrsan.models.ego_features import ENTITY_FEAT_DIM, SELF_FEAT_DIM, ego_features
+from mrsan.models.ego_features import SELF_FEAT_DIM, ego_features, entity_feat_dim
 from mrsan.models.obs_layout import obs_dims
 from mrsan.models.st_transformer import mask_bias
 
@@ -71,9 +71,9 @@ class _EdgeSet(nn.Module):
     input projection is the edge embedding), which saves a full ``[B*M*L, .]`` layer.
     """
 
-    def __init__(self, edge_size: int, query_size: int):
+    def __init__(self, edge_size: int, query_size: int, feat_dim: int):
         super().__init__()
-        self.rnn = nn.GRU(ENTITY_FEAT_DIM + 1, edge_size, batch_first=True)
+        self.rnn = nn.GRU(feat_dim + 1, edge_size, batch_first=True)
         self.attn = _EdgeAttention(edge_size, query_size)
 
     def forward(self, temporal: torch.Tensor, feat: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -105,11 +105,11 @@ class SRNN(BaseFeaturesExtractor):
         features_dim: int = 128,
     ):
         super().__init__(observation_space, features_dim)
-        obs_dims(observation_space)  # validates the layout
+        feat = entity_feat_dim(obs_dims(observation_space).entity_dim)  # validates the layout
         self.temporal_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
         self.temporal_rnn = nn.GRU(embed_dim + 1, edge_rnn_size, batch_first=True)
-        self.humans = _EdgeSet(edge_rnn_size, edge_rnn_size)
-        self.robots = _EdgeSet(edge_rnn_size, edge_rnn_size)
+        self.humans = _EdgeSet(edge_rnn_size, edge_rnn_size, feat)
+        self.robots = _EdgeSet(edge_rnn_size, edge_rnn_size, feat)
         self.node_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
         self.edge_to_node = nn.Sequential(nn.Linear(3 * edge_rnn_size, embed_dim), nn.ReLU())
         self.node_rnn = nn.GRU(2 * embed_dim + 1, node_rnn_size, batch_first=True)

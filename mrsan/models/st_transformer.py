@@ -40,7 +40,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from mrsan.models.ego_features import ENTITY_FEAT_DIM, F_REL_X, F_REL_Y, SELF_FEAT_DIM, ego_features
+from mrsan.models.ego_features import F_REL_X, F_REL_Y, SELF_FEAT_DIM, ego_features, entity_feat_dim
 from mrsan.models.obs_layout import obs_dims
 
 
@@ -244,11 +244,11 @@ class TransformerLayer(nn.Module):
 class _EntityBranch(nn.Module):
     """Spatial + temporal blocks for one entity kind (humans or other robots)."""
 
-    def __init__(self, d_model: int, n_heads: int, history: int, gcn_sigma: float):
+    def __init__(self, d_model: int, n_heads: int, history: int, gcn_sigma: float, feat_dim: int):
         super().__init__()
-        self.embed = nn.Sequential(nn.Linear(ENTITY_FEAT_DIM, d_model), nn.ReLU())
+        self.embed = nn.Sequential(nn.Linear(feat_dim, d_model), nn.ReLU())
         self.spatial = SpatialBlock(d_model, n_heads, gcn_sigma)
-        self.temporal = TemporalAttention(ENTITY_FEAT_DIM, d_model, n_heads, history)
+        self.temporal = TemporalAttention(feat_dim, d_model, n_heads, history)
 
     def forward(self, self_tok: torch.Tensor, feat: torch.Tensor, mask: torch.Tensor):
         """``self_tok [B, d]``, ``feat [B, L, E, F]`` (zero where masked), ``mask [B, L, E]`` float.
@@ -303,8 +303,9 @@ class STTransformer(BaseFeaturesExtractor):
         self.d_model = d_model
         self.self_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, d_model), nn.ReLU(), nn.Linear(d_model, d_model))
         self.self_temporal = TemporalAttention(SELF_FEAT_DIM, d_model, n_heads, dims.history)
-        self.humans = _EntityBranch(d_model, n_heads, dims.history, gcn_sigma)
-        self.robots = _EntityBranch(d_model, n_heads, dims.history, gcn_sigma)
+        feat = entity_feat_dim(dims.entity_dim)  # 11, or 13 with belief rows' age / visible
+        self.humans = _EntityBranch(d_model, n_heads, dims.history, gcn_sigma, feat)
+        self.robots = _EntityBranch(d_model, n_heads, dims.history, gcn_sigma, feat)
         self.cross = CrossModalLayer(d_model, n_heads, self.N_MODALITIES, ffn_mult)
         self.final = TransformerLayer(d_model, n_heads, ffn_mult)
         m, k = dims.num_humans, dims.num_other
