@@ -47,7 +47,7 @@ from mrsan.eval.policy import LocalObs, Policy
 from mrsan.sim.dynamics import heading_limit
 
 # columns of a self row / an entity row (mrsan.env.observations owns the layout)
-from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VX, E_VY, S_GX, S_GY, S_PX, S_PY, S_RADIUS,
+from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VISIBLE, E_VX, E_VY, S_GX, S_GY, S_PX, S_PY, S_RADIUS,
                                     S_THETA, S_VPREF, S_VX, S_VY)
 
 
@@ -137,6 +137,8 @@ class ScriptedPolicy(Policy):
         velocities, radii and extra margins (visible: 0; remembered: growing with age)."""
         cfg, p = self.env_cfg, self.params
         vis = mask > 0.5
+        if rows.shape[1] > E_VISIBLE:  # perception: belief rows say whether they are seen now
+            vis &= rows[:, E_VISIBLE] > 0.5
         px, py, th = me[S_PX], me[S_PY], me[S_THETA]
         mem.pos[vis, 0] = rows[vis, E_PX] + px
         mem.pos[vis, 1] = rows[vis, E_PY] + py

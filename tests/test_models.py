@@ -22,6 +22,9 @@ EXTRACTORS = [
     pytest.param(STTransformer, dict(d_model=16, n_heads=2, features_dim=24), id="st_transformer_2heads"),
     pytest.param(SRNN, {}, id="srnn"),
     pytest.param(MLPExtractor, {}, id="mlp"),
+    pytest.param(STTransformer, dict(arena_features=True), id="st_transformer_arena"),
+    pytest.param(SRNN, dict(arena_features=True), id="srnn_arena"),
+    pytest.param(MLPExtractor, dict(arena_features=True), id="mlp_arena"),
 ]
 
 
@@ -132,6 +135,39 @@ def test_ego_features_match_a_scalar_reference():
     assert checked > 10
 
 
+def test_arena_features_are_the_centre_in_the_heading_frame_and_the_distance_from_it():
+    sp = _space(3, 4, 4)
+    obs = _batch(sp, b=5, seed=4)
+    plain = ego_features(obs)[0]
+    sf = ego_features(obs, arena=True)[0]
+    assert sf.shape == (5, 4, SELF_FEAT_DIM + 3)
+    torch.testing.assert_close(sf[..., :SELF_FEAT_DIM], plain)  # the 14 columns are unchanged
+    o = {k: v.double().numpy() for k, v in obs.items()}
+    for b in range(5):
+        th = o["self"][b, -1, 8]
+        rot = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
+        for t in range(4):
+            if o["self_mask"][b, t] == 0:
+                assert torch.all(sf[b, t] == 0)
+                continue
+            p = o["self"][b, t, 0:2]
+            np.testing.assert_allclose(sf[b, t, SELF_FEAT_DIM:].numpy(), [*(rot @ -p), np.linalg.norm(p)], atol=1e-4)
+
+
+def test_arena_features_change_the_output_and_the_default_keeps_the_old_layout():
+    sp = _space(3, 4, 4)
+    obs = _batch(sp, b=4, seed=5)
+    moved = dict(obs)
+    moved["self"] = obs["self"].clone()
+    moved["self"][..., [0, 1, 5, 6]] += 1.5  # the robot and its goal shifted together: only p changes
+    for cls in (STTransformer, SRNN, MLPExtractor):
+        with torch.no_grad():
+            old = _make(cls, {}, sp)
+            assert torch.allclose(old(obs), old(moved), atol=1e-5)  # egocentric only: blind to the shift
+            new = _make(cls, dict(arena_features=True), sp)
+            assert not torch.allclose(new(obs), new(moved), atol=1e-4)
+
+
 def test_get_extractor_class():
     assert get_extractor_class("st_transformer") is STTransformer
     assert get_extractor_class("srnn") is SRNN and get_extractor_class("MLPExtractor") is MLPExtractor
@@ -221,7 +257,7 @@ def test_visible_content_does_change_the_output(cls, kwargs):
     assert (diff > 1e-6).all()
 
 
-@pytest.mark.parametrize("cls,kwargs", [p for p in EXTRACTORS if p.id != "mlp"])
+@pytest.mark.parametrize("cls,kwargs", [p for p in EXTRACTORS if not p.id.startswith("mlp")])
 def test_human_slot_order_does_not_matter(cls, kwargs):
     sp = _space(3, 5, 4)
     ex = _make(cls, kwargs, sp)

@@ -26,6 +26,7 @@ import json
 import math
 import shutil
 import signal
+import time
 from pathlib import Path
 
 import torch
@@ -169,6 +170,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     venv.seed(tc.seed + 7919 * (state.segments - 1))  # every segment draws new training cases
     venv, model = _load_model(run, venv) if resuming else _build_model(exp, method, venv)
     warm_start = None if resuming else _warm_start(model, tc, resolved)
+    imitation = None if resuming else _imitate(model, exp, tc)
     compiled = compile_extractors(model.policy, tc.torch_threads) if tc.compile else []
     if compiled:
         print(f"train.compile: {', '.join(compiled)} compiled for rollout and update "
@@ -176,7 +178,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     if resuming:
         print(f"resuming {run.out} from {state.env_steps:,} env steps (segment {state.segments})", flush=True)
     model.set_logger(configure(str(run.out / "sb3" / f"segment_{state.segments}"), ["csv", "tensorboard"]))
-    info = _record_segment(run, exp, tc, state, warm_start)
+    info = _record_segment(run, exp, tc, state, warm_start, imitation)
 
     # 2. the callbacks: env-step counter, validation curve (+ best policy), checkpoints, bar
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
@@ -273,13 +275,37 @@ def _warm_start(model: MAPPO, tc: TrainConfig, resolved: dict) -> dict | None:
     return warm
 
 
-def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: TrainingState, warm_start: dict | None) -> dict:
+def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> dict | None:
+    """``train.imitate``: behaviour cloning of the actor on a demonstrator (None when not configured)."""
+    if not tc.imitate:
+        return None
+    from mrsan.marl.imitation import behaviour_clone, collect_demonstrations, demonstration_seeds
+
+    seeds = demonstration_seeds(tc.seed, tc.imitate_episodes)
+    start = time.perf_counter()
+    data = collect_demonstrations(exp.env, tc.imitate, seeds)
+    collect_s = time.perf_counter() - start
+    fit = behaviour_clone(model.policy, data, epochs=tc.imitate_epochs, learning_rate=tc.imitate_lr,
+                          log_std=tc.imitate_log_std, seed=tc.seed)
+    record = {"demonstrator": tc.imitate, "episodes": data["episodes"],
+              "demonstrator_success_rate": round(data["demonstrator_success_rate"], 4),
+              "collect_wall_s": round(collect_s, 1), **fit}
+    print(f"train.imitate: actor cloned from {tc.imitate} on {data['episodes']} training cases "
+          f"({fit['samples']} decisions, demonstrator success {100 * data['demonstrator_success_rate']:.1f} %): "
+          f"mse {fit['mse_before']:.4f} -> {fit['mse_after']:.4f} in {fit['wall_s']:.0f} s", flush=True)
+    return record
+
+
+def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: TrainingState, warm_start: dict | None,
+                    imitation: dict | None = None) -> dict:
     """Append this segment's provenance (git hash, command line, start) to run.json."""
     info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
     info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
     info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
     if warm_start is not None:
         info["init_actor_from"] = warm_start
+    if imitation is not None:
+        info["imitation"] = imitation
     write_json(run.run_json, info)
     return info
 

@@ -113,6 +113,13 @@ class TrainConfig:
                                    # critic starts fresh; mrsan/marl/warm_start.py), e.g. a curriculum
     keep_best: bool = True         # keep the policy of the best validation point in best/
                                    # (success, then per-robot goal rate; ties go to the later)
+    imitate: str | None = None     # a registry method (e.g. scripted-macro) whose decisions pretrain
+                                   # the actor by behaviour cloning before PPO (fresh runs only;
+                                   # mrsan/marl/imitation.py)
+    imitate_episodes: int = 300    # demonstration episodes (training cases)
+    imitate_epochs: int = 5        # passes of behaviour cloning over the demonstrations
+    imitate_lr: float = 1e-3       # Adam step size of behaviour cloning
+    imitate_log_std: float | None = -1.2  # the policy's log-std after cloning (PPO's exploration)
 
     def validate(self) -> None:
         for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):
@@ -120,11 +127,19 @@ class TrainConfig:
                 raise ConfigError(f"{key}={getattr(self, key)} must be >= 1")
         if self.eval_episodes < 0:
             raise ConfigError(f"eval_episodes={self.eval_episodes} must be >= 0")
+        if self.imitate is not None:
+            for key in ("imitate_episodes", "imitate_epochs"):
+                if getattr(self, key) < 1:
+                    raise ConfigError(f"{key}={getattr(self, key)} must be >= 1 with imitate={self.imitate!r}")
+            if not self.imitate_lr > 0:
+                raise ConfigError(f"imitate_lr={self.imitate_lr} must be > 0")
 
 
 #: Keys added after run folders were first written, with the value such a run used: a saved
 #: ``config.yaml`` without the key is read with it (so resuming or reading back old runs works).
-ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"}, "train": {"init_actor_from": None},
+ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"},
+                                          "train": {"init_actor_from": None, "imitate": None, "imitate_episodes": 300,
+                                                    "imitate_epochs": 5, "imitate_lr": 1e-3, "imitate_log_std": -1.2},
                                           "ppo": {"critic_warmup_env_steps": 0, "target_kl": None}}
 
 

@@ -18,6 +18,14 @@ from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VX, E_VY, ENTITY_DIM
 #: Widths of the derived feature rows.
 SELF_FEAT_DIM = 14
 ENTITY_FEAT_DIM = 11
+#: Extra self columns with ``arena=True``: the arena centre in the robot's heading frame
+#: (x, y) and the robot's distance from it.
+ARENA_FEAT_DIM = 3
+
+
+def self_feat_dim(arena: bool = False) -> int:
+    """Width of a self feature row: 14, or 17 with the arena-centre columns."""
+    return SELF_FEAT_DIM + (ARENA_FEAT_DIM if arena else 0)
 #: Columns of the rotated relative position inside an entity feature row.
 F_REL_X, F_REL_Y = 0, 4
 
@@ -29,21 +37,24 @@ def entity_feat_dim(entity_dim: int = ENTITY_DIM) -> int:
     return ENTITY_FEAT_DIM + int(entity_dim) - ENTITY_DIM
 
 
-def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
+def ego_features(obs: Mapping[str, Any], eps: float = 1e-8, arena: bool = False):
     """Derived, egocentric features for the extractors (torch tensors, batch first).
 
     Masked content is zeroed first, so whatever a masked slot holds never reaches a
     network. Every vector is rotated into the robot's *current* heading frame
     (theta at frame L-1), the frame its macro-action waypoints live in.
 
-    Returns ``(self_feat [B, L, 14], self_mask [B, L], human_feat [B, L, M, F],
+    Returns ``(self_feat [B, L, 14 (17 with arena)], self_mask [B, L], human_feat [B, L, M, F],
     human_mask [B, L, M], robot_feat [B, L, K, F], robot_mask [B, L, K])``, F = 11 (13 with
     belief rows), masks as
     float {0, 1}; entity masks are ANDed with ``self_mask``.
 
     Self features per frame (columns): x then y components of (goal g-p_t, velocity,
     displacement p_t-p_now) (6), |g-p_t|, speed (2), unit goal direction (2),
-    cos/sin(theta_t - theta_now) (2), radius, v_pref (2).
+    cos/sin(theta_t - theta_now) (2), radius, v_pref (2); with ``arena`` three more: the
+    arena's centre (the origin of the world frame, which the observation's absolute positions
+    already give) relative to p_t in the current heading frame (2) and |p_t| (1), so that
+    where the robot is in the arena (inside or outside the humans' circle) is an input.
     Entity features per frame: x then y components of (relative position, velocity,
     position relative to the robot's *current* position, velocity relative to the
     robot) (8), centre distance, surface distance, radius (3); then, for entity rows wider
@@ -62,11 +73,12 @@ def ego_features(obs: Mapping[str, Any], eps: float = 1e-8):
     rx, ry = c * sx + sn * sy, c * sy - sn * sx  # [B, L, 3]
     norms = torch.sqrt(sx[..., :2] * sx[..., :2] + sy[..., :2] * sy[..., :2] + eps)  # |g - p|, speed
     dth = s[..., S_THETA : S_THETA + 1] - th
-    self_feat = torch.cat(
-        [rx, ry, norms, rx[..., :1] / norms[..., :1], ry[..., :1] / norms[..., :1], torch.cos(dth), torch.sin(dth),
-         s[..., S_RADIUS : S_RADIUS + 1], s[..., S_VPREF : S_VPREF + 1]],
-        dim=-1,
-    ) * smu
+    parts = [rx, ry, norms, rx[..., :1] / norms[..., :1], ry[..., :1] / norms[..., :1], torch.cos(dth), torch.sin(dth),
+             s[..., S_RADIUS : S_RADIUS + 1], s[..., S_VPREF : S_VPREF + 1]]
+    if arena:  # the centre relative to p_t, rotated like every other vector, and |p_t|
+        px, py = s[..., S_PX : S_PX + 1], s[..., S_PY : S_PY + 1]
+        parts += [-(c * px + sn * py), -(c * py - sn * px), torch.sqrt(px * px + py * py + eps)]
+    self_feat = torch.cat(parts, dim=-1) * smu
 
     c4, s4 = c.unsqueeze(-1), sn.unsqueeze(-1)  # [B, 1, 1, 1]
     # rotated offsets taking (rel, v) to (rel + p_t - p_now, v - v_self): [B, L, 1, 2]

@@ -16,7 +16,7 @@ from torch import nn
 
 from mrsan.env.observations import (E_PX, E_PY, ENTITY_DIM, GLOBAL_KEY, HUMANS_KEY, ROBOT_GLOBAL_DIM, S_GX, S_GY,
                                     S_PX, S_PY, S_THETA)
-from mrsan.models.ego_features import SELF_FEAT_DIM, ego_features, entity_feat_dim
+from mrsan.models.ego_features import ego_features, entity_feat_dim, self_feat_dim
 from mrsan.models.obs_layout import obs_dims, split_global
 
 #: Columns the critic derives per robot row: goal offset g - p (2), its length, cos/sin(θ).
@@ -42,6 +42,8 @@ class MLPExtractor(BaseFeaturesExtractor):
     :param observation_space: per-robot Dict space (with or without ``global``)
     :param net_arch: hidden widths; the last one is ``features_dim``
     :param activation_fn: activation class
+    :param arena_features: add the arena centre (heading frame) and the distance from it to
+        the self features (``ego_features(arena=True)``; off: the layout older checkpoints have)
     """
 
     def __init__(
@@ -49,16 +51,19 @@ class MLPExtractor(BaseFeaturesExtractor):
         observation_space: spaces.Dict,
         net_arch: Sequence[int] = (256, 128),
         activation_fn: type[nn.Module] = nn.ReLU,
+        arena_features: bool = False,
     ):
         net_arch = tuple(int(w) for w in net_arch)
         super().__init__(observation_space, net_arch[-1] if net_arch else 1)
         dims = obs_dims(observation_space)
         hist, m, k = dims.history, dims.num_humans, dims.num_other
-        self.input_dim = hist * (SELF_FEAT_DIM + 1) + hist * (m + k) * (entity_feat_dim(dims.entity_dim) + 1)
+        self.arena_features = bool(arena_features)
+        self.input_dim = (hist * (self_feat_dim(self.arena_features) + 1)
+                          + hist * (m + k) * (entity_feat_dim(dims.entity_dim) + 1))
         self.net = _mlp(self.input_dim, net_arch, activation_fn)
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        sf, sm, hf, hm, rf, rm = ego_features(observations)
+        sf, sm, hf, hm, rf, rm = ego_features(observations, arena=self.arena_features)
         b = sf.shape[0]
         x = torch.cat(
             [sf.reshape(b, -1), sm, hf.reshape(b, -1), hm.reshape(b, -1), rf.reshape(b, -1), rm.reshape(b, -1)],

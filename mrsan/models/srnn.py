@@ -27,7 +27,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from mrsan.models.ego_features import SELF_FEAT_DIM, ego_features, entity_feat_dim
+from mrsan.models.ego_features import ego_features, entity_feat_dim, self_feat_dim
 from mrsan.models.obs_layout import obs_dims
 from mrsan.models.st_transformer import mask_bias
 
@@ -94,6 +94,8 @@ class SRNN(BaseFeaturesExtractor):
     :param edge_rnn_size: hidden size of the temporal and spatial edge GRUs
     :param node_rnn_size: hidden size of the node GRU
     :param features_dim: output width
+    :param arena_features: add the arena centre (heading frame) and the distance from it to
+        the self features (``ego_features(arena=True)``; off: the layout older checkpoints have)
     """
 
     def __init__(
@@ -103,20 +105,23 @@ class SRNN(BaseFeaturesExtractor):
         edge_rnn_size: int = 32,
         node_rnn_size: int = 64,
         features_dim: int = 128,
+        arena_features: bool = False,
     ):
         super().__init__(observation_space, features_dim)
         feat = entity_feat_dim(obs_dims(observation_space).entity_dim)  # validates the layout
-        self.temporal_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
+        self.arena_features = bool(arena_features)
+        sdim = self_feat_dim(self.arena_features)
+        self.temporal_embed = nn.Sequential(nn.Linear(sdim, embed_dim), nn.ReLU())
         self.temporal_rnn = nn.GRU(embed_dim + 1, edge_rnn_size, batch_first=True)
         self.humans = _EdgeSet(edge_rnn_size, edge_rnn_size, feat)
         self.robots = _EdgeSet(edge_rnn_size, edge_rnn_size, feat)
-        self.node_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, embed_dim), nn.ReLU())
+        self.node_embed = nn.Sequential(nn.Linear(sdim, embed_dim), nn.ReLU())
         self.edge_to_node = nn.Sequential(nn.Linear(3 * edge_rnn_size, embed_dim), nn.ReLU())
         self.node_rnn = nn.GRU(2 * embed_dim + 1, node_rnn_size, batch_first=True)
-        self.head = nn.Sequential(nn.Linear(node_rnn_size + SELF_FEAT_DIM, features_dim), nn.ReLU())
+        self.head = nn.Sequential(nn.Linear(node_rnn_size + sdim, features_dim), nn.ReLU())
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        sf, sm, hf, hm, rf, rm = ego_features(observations)
+        sf, sm, hf, hm, rf, rm = ego_features(observations, arena=self.arena_features)
         smu = sm.unsqueeze(-1)
         temporal = _run_gru(self.temporal_rnn, self.temporal_embed(sf) * smu, sm)  # [B, L, H]
         att_h = self.humans(temporal, hf, hm)

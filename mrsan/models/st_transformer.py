@@ -40,7 +40,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from mrsan.models.ego_features import F_REL_X, F_REL_Y, SELF_FEAT_DIM, ego_features, entity_feat_dim
+from mrsan.models.ego_features import F_REL_X, F_REL_Y, ego_features, entity_feat_dim, self_feat_dim
 from mrsan.models.obs_layout import obs_dims
 
 
@@ -283,6 +283,8 @@ class STTransformer(BaseFeaturesExtractor):
     :param features_dim: output width
     :param ffn_mult: feed-forward hidden width = ``ffn_mult * d_model``
     :param gcn_sigma: length scale (m) of the GCN's distance graph, adjacency exp(-d/sigma)
+    :param arena_features: add the arena centre (heading frame) and the distance from it to
+        the self features (``ego_features(arena=True)``; off: the layout older checkpoints have)
     """
 
     N_MODALITIES = 5  # self, HS, HT, RS, RT
@@ -296,13 +298,16 @@ class STTransformer(BaseFeaturesExtractor):
         features_dim: int = 128,
         ffn_mult: int = 2,
         gcn_sigma: float = 2.0,
+        arena_features: bool = False,
     ):
         super().__init__(observation_space, features_dim)
         dims = obs_dims(observation_space)
         self.history, self.num_humans, self.num_other = dims.history, dims.num_humans, dims.num_other
         self.d_model = d_model
-        self.self_embed = nn.Sequential(nn.Linear(SELF_FEAT_DIM, d_model), nn.ReLU(), nn.Linear(d_model, d_model))
-        self.self_temporal = TemporalAttention(SELF_FEAT_DIM, d_model, n_heads, dims.history)
+        self.arena_features = bool(arena_features)
+        sdim = self_feat_dim(self.arena_features)
+        self.self_embed = nn.Sequential(nn.Linear(sdim, d_model), nn.ReLU(), nn.Linear(d_model, d_model))
+        self.self_temporal = TemporalAttention(sdim, d_model, n_heads, dims.history)
         feat = entity_feat_dim(dims.entity_dim)  # 11, or 13 with belief rows' age / visible
         self.humans = _EntityBranch(d_model, n_heads, dims.history, gcn_sigma, feat)
         self.robots = _EntityBranch(d_model, n_heads, dims.history, gcn_sigma, feat)
@@ -312,10 +317,10 @@ class STTransformer(BaseFeaturesExtractor):
         # fused token order: [self, self_HS, self_RS] + HS(M) + HT(M) + RS(K) + RT(K)
         mod_ids = [0, 1, 3] + [1] * m + [2] * m + [3] * k + [4] * k
         self.register_buffer("mod_ids", torch.tensor(mod_ids, dtype=torch.long), persistent=False)
-        self.head = nn.Sequential(nn.Linear(self.N_MODALITIES * d_model + SELF_FEAT_DIM, features_dim), nn.ReLU())
+        self.head = nn.Sequential(nn.Linear(self.N_MODALITIES * d_model + sdim, features_dim), nn.ReLU())
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        sf, sm, hf, hm, rf, rm = ego_features(observations)
+        sf, sm, hf, hm, rf, rm = ego_features(observations, arena=self.arena_features)
         b = sf.shape[0]
         now = sf[:, -1]
         e = self.self_temporal(sf, self.self_embed(now), sm > 0)  # robot self-state token [B, d]

@@ -1,0 +1,135 @@
+"""Demonstrations: the actor pretrained by behaviour cloning on a hand-written policy's decisions
+(``train.imitate``), before PPO starts (issue 27; CADRL's imitation phase does the same for
+its value network).
+
+:func:`collect_demonstrations` plays a demonstrator (any registry method acting in the
+run's action mode, e.g. ``scripted-macro``) on training case seeds (below
+``TRAIN_SEED_LIMIT``, so never a validation or test case) and keeps, for every decision of
+every robot still travelling, its local observation and the demonstrator's action.
+:func:`behaviour_clone` fits the actor's Gaussian mean to those actions (mean squared
+error, the actor's own parameters only, Adam) and then sets the policy's log-std to
+``log_std`` (the exploration PPO starts from). The critic is untouched: pair it with
+``ppo.critic_warmup_env_steps`` so that PPO's first updates do not pull the cloned actor
+along a random critic.
+
+The demonstrator is looked up through the method registry (``mrsan.eval.registry``, imported
+lazily: the registry imports neither torch nor a baseline until a method is used) — the one
+place where training reads from the evaluation layer (README, "Architecture").
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import torch
+
+from mrsan.env.config import EnvConfig
+from mrsan.env.observations import LOCAL_KEYS
+from mrsan.env.seeds import TRAIN_SEED_LIMIT
+from mrsan.typed_config import ConfigError
+
+#: offset of the demonstration cases' seed stream from the run's seed (disjoint from the
+#: vec env's training draws only by chance, which is harmless: both are training cases)
+DEMO_SEED_SALT = 104_729
+
+
+def demonstration_seeds(seed: int, episodes: int) -> list[int]:
+    """Training case seeds of the demonstrations of a run with seed ``seed``."""
+    rng = np.random.default_rng(int(seed) + DEMO_SEED_SALT)
+    return [int(s) for s in rng.integers(0, TRAIN_SEED_LIMIT, int(episodes))]
+
+
+def collect_demonstrations(env_cfg: EnvConfig, demonstrator: str, seeds: list[int]) -> dict:
+    """Local observations (batch first, one row per robot decision) and the demonstrator's
+    actions, plus the demonstrator's own outcome on these cases."""
+    from mrsan.env.parallel_env import CircleCrossingEnv
+    from mrsan.eval.policy import strip_global
+    from mrsan.eval.registry import load_policy
+
+    try:
+        policy = load_policy(demonstrator, None, env_cfg)
+    except ValueError as err:
+        raise ConfigError(f"train.imitate={demonstrator!r}: {err}") from None
+    if policy.action_mode != env_cfg.action_mode:
+        raise ConfigError(f"train.imitate={demonstrator!r} acts in action_mode={policy.action_mode!r}, the run in "
+                          f"{env_cfg.action_mode!r}; pick a demonstrator of the run's action space "
+                          "(e.g. scripted-macro for macro waypoints)")
+    env = CircleCrossingEnv(env_cfg)
+    obs_rows: dict[str, list[np.ndarray]] = {k: [] for k in LOCAL_KEYS}
+    actions: list[np.ndarray] = []
+    successes = 0
+    for seed in seeds:
+        policy.reset(env_cfg)
+        obs, _ = env.reset(seed=int(seed))
+        infos: dict = {}
+        while env.agents:
+            local = strip_global(obs)
+            act = policy.act(local)
+            travelling = ~env.world.robots.reached[0]
+            for i, agent in enumerate(env.agents):
+                if travelling[i]:
+                    for k in LOCAL_KEYS:
+                        obs_rows[k].append(np.asarray(local[agent][k], dtype=np.float32))
+                    actions.append(np.asarray(act[agent], dtype=np.float32))
+            obs, _, _, _, infos = env.step(act)
+        successes += next(iter(infos.values()))["outcome"] == "success"
+    if not actions:
+        raise ConfigError(f"train.imitate={demonstrator!r}: no demonstration decisions were recorded")
+    return {"obs": {k: np.stack(v) for k, v in obs_rows.items()}, "actions": np.stack(actions),
+            "episodes": len(seeds), "demonstrator_success_rate": successes / max(len(seeds), 1)}
+
+
+def _actor_mean_parameters(policy) -> list[torch.nn.Parameter]:
+    """The parameters of the actor's mean (its extractor, policy MLP and action head)."""
+    return [p for p in policy.actor_parameters() if p is not getattr(policy, "log_std", None)]
+
+
+def behaviour_clone(policy, data: dict, *, epochs: int, batch_size: int = 256, learning_rate: float = 1e-3,
+                    log_std: float | None = None, seed: int = 0) -> dict:
+    """Fit ``policy``'s actor mean to ``data``'s actions; returns the fit's record."""
+    obs = {k: torch.as_tensor(v) for k, v in data["obs"].items()}
+    target = torch.as_tensor(data["actions"])
+    n = target.shape[0]
+    params = _actor_mean_parameters(policy)
+    opt = torch.optim.Adam(params, lr=learning_rate)
+    gen = torch.Generator().manual_seed(int(seed))
+    policy.set_training_mode(True)
+
+    def mse_on(idx: torch.Tensor) -> torch.Tensor:
+        mean = policy.actor_mean({k: v[idx] for k, v in obs.items()})
+        return ((mean - target[idx]) ** 2).sum(dim=-1).mean()
+
+    def full_mse() -> float:
+        policy.set_training_mode(False)
+        with torch.no_grad():
+            chunks = [mse_on(torch.arange(i, min(i + 4096, n))) * min(4096, n - i) for i in range(0, n, 4096)]
+        policy.set_training_mode(True)
+        return float(sum(chunks) / n)
+
+    start = time.perf_counter()
+    before = full_mse()
+    losses = []
+    for _ in range(int(epochs)):
+        perm = torch.randperm(n, generator=gen)
+        total = 0.0
+        for i in range(0, n, batch_size):
+            idx = perm[i:i + batch_size]
+            loss = mse_on(idx)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(params, 1.0)
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+        losses.append(total / n)
+    after = full_mse()
+    if log_std is not None and isinstance(getattr(policy, "log_std", None), torch.nn.Parameter):
+        with torch.no_grad():
+            policy.log_std.fill_(float(log_std))
+    policy.set_training_mode(False)
+    if not math.isfinite(after):
+        raise ConfigError("train.imitate: behaviour cloning diverged (non-finite loss); lower train.imitate_lr")
+    return {"samples": int(n), "epochs": int(epochs), "mse_before": before, "mse_after": after,
+            "epoch_losses": [round(x, 6) for x in losses], "wall_s": round(time.perf_counter() - start, 1),
+            "log_std": log_std}

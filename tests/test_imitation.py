@@ -1,0 +1,99 @@
+"""Behaviour cloning of the actor on a demonstrator (train.imitate, mrsan/marl/imitation.py)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from mrsan.env.config import make_env_config
+from mrsan.env.seeds import TRAIN_SEED_LIMIT
+from mrsan.experiment import load_experiment
+from mrsan.marl.imitation import behaviour_clone, collect_demonstrations, demonstration_seeds
+from mrsan.typed_config import ConfigError
+
+torch.set_num_threads(1)
+CFG = make_env_config(fov_deg=90, num_humans=3, num_robots=2)
+
+
+def test_demonstration_seeds_are_training_cases_and_a_function_of_the_seed():
+    a = demonstration_seeds(0, 50)
+    assert a == demonstration_seeds(0, 50) and a != demonstration_seeds(1, 50)
+    assert all(0 <= s < TRAIN_SEED_LIMIT for s in a)
+
+
+def test_demonstrations_hold_every_travelling_robots_decision():
+    data = collect_demonstrations(CFG, "scripted-macro", demonstration_seeds(0, 2))
+    n = data["actions"].shape[0]
+    assert data["actions"].shape == (n, 2) and n > 20
+    assert data["obs"]["humans"].shape == (n, CFG.history, 3, 5)
+    assert np.all(np.linalg.norm(data["actions"], axis=1) <= 1.0 + 1e-6)
+    assert 0.0 <= data["demonstrator_success_rate"] <= 1.0
+
+
+@pytest.mark.parametrize("name,match", [("no-such-method", "unknown method"),
+                                        ("orca", "acts in action_mode='direct'")])
+def test_a_demonstrator_that_cannot_demonstrate_is_a_one_line_error(name, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        collect_demonstrations(CFG, name, [1])
+    assert "\n" not in str(err.value) and "train.imitate" in str(err.value)
+
+
+def _experiment(tmp_path, **train):
+    data = {"name": "bc", "method": "samarl",
+            "env": {"fov_deg": 90, "num_humans": 3, "num_robots": 2},
+            "model": {"extractor": "mlp", "extractor_kwargs": {"arena_features": True, "net_arch": [32]}},
+            "ppo": {"n_steps": 4, "critic_warmup_env_steps": 10_000},
+            "train": {"env_steps": 16, "num_copies": 2, "eval_every_env_steps": 1000, "eval_episodes": 2,
+                      "progress_bar": False, "vec_backend": "native", **train}}
+    path = tmp_path / "bc.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_experiment(path)
+
+
+def test_cloning_fits_the_actor_and_sets_the_exploration(tmp_path):
+    from mrsan.marl.train import _build_model, _imitate
+    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.vec_factory import make_vec_env
+
+    exp = _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=3, imitate_epochs=4,
+                      imitate_log_std=-1.5)
+    method = learned_method(exp)
+    venv, model = _build_model(exp, method, make_vec_env(exp.env, 2, 1, "native"))
+    critic_before = [p.detach().clone() for p in model.policy.critic_parameters()]
+    record = _imitate(model, exp, method.train)
+    assert record["mse_after"] < 0.5 * record["mse_before"]
+    assert record["samples"] > 0 and record["demonstrator"] == "scripted-macro"
+    assert torch.allclose(model.policy.log_std, torch.full_like(model.policy.log_std, -1.5))
+    # the critic is left alone (critic_warmup_env_steps trains it before the actor moves)
+    assert all(torch.equal(a, b) for a, b in zip(critic_before, model.policy.critic_parameters()))
+    venv.close()
+
+
+def test_a_run_with_imitate_records_it_and_a_resume_does_not_clone_again(tmp_path, capsys):
+    from mrsan.marl.train import train
+
+    exp = _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=2, imitate_epochs=1)
+    out = train(exp, tmp_path / "run")
+    info = json.loads((out / "run.json").read_text())
+    assert info["imitation"]["episodes"] == 2 and info["imitation"]["samples"] > 0
+    assert "train.imitate: actor cloned" in capsys.readouterr().out
+    train(exp, tmp_path / "run", env_steps=32)
+    assert "train.imitate" not in capsys.readouterr().out
+
+
+def test_behaviour_clone_on_a_fixed_target_learns_it(tmp_path):
+    from mrsan.marl.train import _build_model
+    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.vec_factory import make_vec_env
+
+    exp = _experiment(tmp_path)
+    venv, model = _build_model(exp, learned_method(exp), make_vec_env(exp.env, 2, 1, "native"))
+    demo = collect_demonstrations(exp.env, "scripted-macro", demonstration_seeds(3, 1))
+    demo["actions"] = np.tile(np.array([[0.3, -0.2]], np.float32), (len(demo["actions"]), 1))
+    fit = behaviour_clone(model.policy, demo, epochs=30, learning_rate=3e-3, log_std=None)
+    assert fit["mse_after"] < 0.01 < fit["mse_before"]
+    venv.close()
