@@ -286,19 +286,26 @@ class ScriptedPolicy(Policy):
 
     def _macro_action(self, me: np.ndarray, v: np.ndarray, heading: float) -> np.ndarray:
         """Macro waypoint (robot frame, unit disc = v_pref·T·Δt) that drives at ``v`` for the
-        decision; standing still and turning is a tiny waypoint toward ``heading``, slower than
-        ``rotate_in_place_speed`` so the base turns in place (SPEC §2)."""
+        decision; standing still and turning is a short waypoint toward ``heading``: inside
+        ``macro_turn_zone`` when the env has one, else so short that it is tracked slower than
+        ``rotate_in_place_speed``, so the base turns in place (SPEC §2)."""
         cfg = self.env_cfg
         theta = me[S_THETA]
         c, s = math.cos(theta), math.sin(theta)
         if math.hypot(v[0], v[1]) > 1e-6:
             u = np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]]) / me[S_VPREF]
+            zone = cfg.macro_turn_zone
+            if zone > 0.0:  # the env maps [zone, 1] onto the whole disc: invert that map
+                n = min(math.hypot(u[0], u[1]), 1.0)
+                u = u / max(math.hypot(u[0], u[1]), 1e-9) * (zone + (1.0 - zone) * n)
         else:
             turn = _wrap(heading - theta)
             if abs(turn) < 1e-3:
                 return np.zeros(2, dtype=np.float32)
-            # waypoint distance whose tracking speed (dist / Δt) stays below the rotate-in-place speed
-            tiny = 0.4 * cfg.rotate_in_place_speed * cfg.time_step / cfg.waypoint_radius
+            if cfg.macro_turn_zone > 0.0:  # the env turns the robot in place for waypoints in the zone
+                tiny = 0.5 * cfg.macro_turn_zone
+            else:  # a waypoint so close that tracking it (dist / Δt) stays below the rotate-in-place speed
+                tiny = 0.4 * cfg.rotate_in_place_speed * cfg.time_step / cfg.waypoint_radius
             u = tiny * np.array([math.cos(turn), math.sin(turn)])
         n = math.hypot(u[0], u[1])
         return (u / n if n > 1.0 else u).astype(np.float32)

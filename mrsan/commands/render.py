@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         from mrsan.eval.registry import load_policy
 
         policy = load_policy(args.method, args.checkpoint, cfg)
-        cfg = cfg.replace(action_mode=policy.action_mode)
+        cfg = cfg.replace(**policy.required_env())
     env = CircleCrossingEnv(cfg, render_mode="rgb_array")
     obs, _ = env.reset(seed=args.seed)
     if policy is not None:

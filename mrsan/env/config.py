@@ -46,6 +46,10 @@ class EnvConfig:
     # --- actions (SPEC §3) ---
     action_mode: Literal["macro", "direct"] = "macro"
     decision_interval: int = 2
+    # waypoints shorter than this fraction of the disc turn the robot in place toward their
+    # direction (brake, then rotate) and the rest of the disc maps onto the whole disc; 0: off
+    # (SPEC §3 as written: every waypoint is driven to)
+    macro_turn_zone: float = 0.0
     # --- perception / observations (SPEC §4, §6) ---
     fov_deg: float = 90.0
     sensor_range: float = 10.0
@@ -76,6 +80,7 @@ class EnvConfig:
         need(self.time_step > 0, "time_step", "must be > 0")
         need(self.time_limit >= self.time_step, "time_limit", "must be >= time_step")
         need(self.decision_interval >= 1, "decision_interval", "must be >= 1")
+        need(0.0 <= self.macro_turn_zone < 1.0, "macro_turn_zone", "must be in [0, 1)")
         need(self.history >= 1, "history", "must be >= 1")
         need(self.max_accel > 0, "max_accel", "must be > 0")
         need(0 < self.max_turn_deg <= 180, "max_turn_deg", "must be in (0, 180]")

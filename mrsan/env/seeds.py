@@ -20,7 +20,7 @@ TEST_SEED_BASE = 2**30 + 2**29
 SUITE_SPAN = 2**20  # seeds reserved per suite (per configuration)
 
 METHOD_KEYS = frozenset({
-    "action_mode", "decision_interval", "perception", "belief_forget_s", "history", "gamma",
+    "action_mode", "decision_interval", "macro_turn_zone", "perception", "belief_forget_s", "history", "gamma",
     "reward_all_reached", "reward_goal", "reward_collision", "discomfort_min_penalty",
     "progress_weight",
 })

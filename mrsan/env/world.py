@@ -37,7 +37,7 @@ from mrsan.env.config import EnvConfig
 from mrsan.env.observations import (BELIEF_STATE_DIM, allocate_buffers, robot_slots, write_belief,
                                     write_frame)
 from mrsan.env.reward import robot_reward
-from mrsan.sim.dynamics import robot_step, track_velocity, waypoint_velocity
+from mrsan.sim.dynamics import brake_and_turn, robot_step, track_velocity, waypoint_velocity
 from mrsan.sim.orca import make_orca_scratch, orca_crowd_step
 from mrsan.sim.scenarios import new_human_goal, sample_circle_crossing
 
@@ -45,7 +45,7 @@ from mrsan.sim.scenarios import new_human_goal, sample_circle_crossing
 (P_DT, P_AMAX, P_MAXTURN, P_RMIN, P_ROTSPEED, P_HUM_VPREF, P_HUM_ORCA_R, P_NDIST, P_MAXN,
  P_THORIZON, P_CIRCLE, P_NOISE, P_GOALCHG, P_FOV_HALF, P_RANGE, P_FULL, P_GAMMA, P_R_ALL,
  P_R_GOAL, P_R_COLL, P_DISC, P_DISC_MIN, P_PROG, P_WP_R, P_MAX_STEPS, P_T, P_MACRO,
- P_BELIEF, P_FORGET, P_BCLAMP, N_PARAMS) = range(31)
+ P_BELIEF, P_FORGET, P_BCLAMP, P_TURN_ZONE, N_PARAMS) = range(32)
 
 #: Margin (m) beyond circle_radius + spawn_noise within which a human's believed position is
 #: kept (``perception: belief``): humans walk between points of the spawn circle.
@@ -152,13 +152,17 @@ class Trace(NamedTuple):
 
 class RobotScratch(NamedTuple):
     """Per-call work arrays ``_step_kernel`` allocates: ``waypoints`` [N, 2]; the local
-    step's ``reward``, ``goal_prev``, ``human_dist`` [N] and ``parked``, ``reached_now`` [N] bool."""
+    step's ``reward``, ``goal_prev``, ``human_dist`` [N] and ``parked``, ``reached_now`` [N] bool;
+    with ``macro_turn_zone`` > 0, ``turn_only`` [N] bool (this decision turns in place) and
+    ``turn_heading`` [N] (toward the waypoint's direction)."""
     waypoints: np.ndarray
     reward: np.ndarray
     parked: np.ndarray
     goal_prev: np.ndarray
     reached_now: np.ndarray
     human_dist: np.ndarray
+    turn_only: np.ndarray
+    turn_heading: np.ndarray
 
 
 class KernelState(NamedTuple):
@@ -204,6 +208,7 @@ def kernel_params(cfg: EnvConfig) -> np.ndarray:
     p[P_MAX_STEPS] = cfg.max_steps
     p[P_T] = cfg.steps_per_decision
     p[P_MACRO] = 1.0 if cfg.action_mode == "macro" else 0.0
+    p[P_TURN_ZONE] = cfg.macro_turn_zone
     p[P_BELIEF] = 1.0 if cfg.perception == "belief" else 0.0
     p[P_FORGET] = cfg.belief_forget_s
     p[P_BCLAMP] = cfg.circle_radius + cfg.spawn_noise + BELIEF_CLAMP_MARGIN
@@ -273,6 +278,9 @@ def _local_step(e, P, actions, rob, hum, crowd, work, dec, ep):
         goal_prev[i] = math.hypot(rgoal[e, i, 0] - px, rgoal[e, i, 1] - py)
         if parked[i]:
             ax, ay, thc = track_velocity(vx, vy, th, 0.0, 0.0, P[P_AMAX], P[P_MAXTURN],
+                                         P[P_RMIN], dt, P[P_ROTSPEED])
+        elif P[P_MACRO] > 0.0 and work.turn_only[i]:
+            ax, ay, thc = brake_and_turn(vx, vy, th, work.turn_heading[i], P[P_AMAX], P[P_MAXTURN],
                                          P[P_RMIN], dt, P[P_ROTSPEED])
         elif P[P_MACRO] > 0.0:
             dvx, dvy = waypoint_velocity(px, py, waypoints[i, 0], waypoints[i, 1], rvpref[e, i], dt)
@@ -369,7 +377,8 @@ def _step_kernel(P, actions, live, state, record):
     max_steps = int(P[P_MAX_STEPS])
     work = RobotScratch(waypoints=np.zeros((N, 2)), reward=np.zeros(N),
                         parked=np.zeros(N, dtype=np.bool_), goal_prev=np.zeros(N),
-                        reached_now=np.zeros(N, dtype=np.bool_), human_dist=np.zeros(N))
+                        reached_now=np.zeros(N, dtype=np.bool_), human_dist=np.zeros(N),
+                        turn_only=np.zeros(N, dtype=np.bool_), turn_heading=np.zeros(N))
     waypoints, r_local, reached_now = work.waypoints, work.reward, work.reached_now
     for e in range(E):
         if not live[e]:
@@ -388,6 +397,18 @@ def _step_kernel(P, actions, live, state, record):
                 if n > 1.0:
                     ux /= n
                     uy /= n
+                    n = 1.0
+                zone = P[P_TURN_ZONE]
+                if zone > 0.0:
+                    # macro_turn_zone: a waypoint inside the zone turns the robot in place toward
+                    # it (brake, then rotate); outside it the rest of the disc maps onto the whole
+                    # disc, so every speed stays reachable
+                    work.turn_only[i] = n < zone
+                    work.turn_heading[i] = rtheta[e, i] + (math.atan2(uy, ux) if n > 1e-9 else 0.0)
+                    if n >= zone:
+                        scale = (n - zone) / ((1.0 - zone) * n)
+                        ux *= scale
+                        uy *= scale
                 ux *= P[P_WP_R]
                 uy *= P[P_WP_R]
                 c = math.cos(rtheta[e, i])

@@ -19,6 +19,9 @@ from mrsan.marl.checkpoint import load_policy_checkpoint
 
 # env keys that change the observation or action layout: a checkpoint must match them
 LAYOUT_KEYS = ("num_robots", "num_humans", "history", "action_mode", "decision_interval")
+# env keys that change what an action does: the policy acts under the values it was trained with
+# (a checkpoint written before a key existed was trained with its default)
+ACTION_KEYS = {"macro_turn_zone": 0.0}
 
 
 class LearnedPolicy(Policy):
@@ -34,10 +37,14 @@ class LearnedPolicy(Policy):
         # a best-validation policy (train.keep_best): the env steps of the run it was selected from
         self.selected_from_env_steps = meta.get("selected_from_env_steps")
 
+    def required_env(self) -> dict:
+        trained = self.meta["env"]
+        return {"action_mode": self.action_mode, **{k: trained.get(k, d) for k, d in ACTION_KEYS.items()}}
+
     def check_env(self, env_cfg: EnvConfig) -> None:
         trained = self.meta["env"]
-        for key in LAYOUT_KEYS:
-            if trained.get(key) != getattr(env_cfg, key):
+        for key in LAYOUT_KEYS + tuple(ACTION_KEYS):
+            if trained.get(key, ACTION_KEYS.get(key)) != getattr(env_cfg, key):
                 raise ValueError(f"checkpoint {self.source} was trained with {key}={trained.get(key)!r} "
                                  f"but the env has {key}={getattr(env_cfg, key)!r}")
         # fov and full share a layout; belief's entity rows are wider (age, visible)

@@ -47,6 +47,11 @@ class Policy(ABC):
         Each row depends only on that robot's observation (decentralized execution)."""
         raise NotImplementedError(f"{self.name} does not act on batches")
 
+    def required_env(self) -> dict:
+        """EnvConfig keys this policy must act under: its action mode (a learned policy adds
+        the action-space keys it was trained with). The runner applies them to every episode."""
+        return {"action_mode": self.action_mode}
+
     def check_env(self, env_cfg: EnvConfig) -> None:
         """Raise a one-line ValueError if this policy cannot drive an env of ``env_cfg``."""
         if env_cfg.action_mode != self.action_mode:

@@ -62,9 +62,11 @@ def num_robots_of(df: pd.DataFrame) -> int:
 
 
 def episode_env_config(method: str, env_cfg: EnvConfig, policy: Policy) -> EnvConfig:
-    """The env config a method's episodes run in: its env overrides and its action mode."""
+    """The env config a method's episodes run in: its env overrides and what the policy
+    requires (its action mode; ``Policy.required_env``)."""
     cfg = method_env(method, env_cfg)
-    return cfg.replace(action_mode=policy.action_mode) if cfg.action_mode != policy.action_mode else cfg
+    changes = {k: v for k, v in policy.required_env().items() if getattr(cfg, k) != v}
+    return cfg.replace(**changes) if changes else cfg
 
 
 def run_episode(policy: Policy, env, seed: int, method: str | None = None,

@@ -95,6 +95,24 @@ def track_velocity(vx, vy, theta, dvx, dvy,
 
 
 @njit(cache=True)
+def brake_and_turn(vx, vy, theta, heading_cmd,
+                   max_accel, max_turn, min_turn_radius, time_step, rotate_in_place_speed):
+    """Action (ax, ay, theta_cmd) that stops the robot as fast as the limits allow while
+    turning toward ``heading_cmd`` (in place once it is nearly stopped)."""
+    speed = math.hypot(vx, vy)
+    th = limited_heading(theta, heading_cmd, speed, max_turn, min_turn_radius, time_step,
+                         rotate_in_place_speed)
+    ax = -speed * math.cos(th) / time_step
+    ay = -speed * math.sin(th) / time_step
+    a_norm = math.hypot(ax, ay)
+    if a_norm > max_accel:
+        s = max_accel / a_norm
+        ax *= s
+        ay *= s
+    return ax, ay, heading_cmd
+
+
+@njit(cache=True)
 def waypoint_velocity(px, py, wx, wy, v_pref, time_step):
     """Desired velocity of the macro-action's local controller: head for the waypoint,
     at most v_pref, slow enough to stop on it."""
