@@ -31,7 +31,7 @@ def test_demonstrations_hold_every_travelling_robots_decision():
     assert data["actions"].shape == (n, 2) and n > 20
     assert data["obs"]["humans"].shape == (n, CFG.history, 3, 5)
     assert np.all(np.linalg.norm(data["actions"], axis=1) <= 1.0 + 1e-6)
-    assert 0.0 <= data["demonstrator_success_rate"] <= 1.0
+    assert 0.0 <= data["success_rate"] <= 1.0
 
 
 @pytest.mark.parametrize("name,match", [("no-such-method", "unknown method"),
@@ -76,13 +76,32 @@ def test_cloning_fits_the_actor_and_sets_the_exploration(tmp_path):
 def test_a_run_with_imitate_records_it_and_a_resume_does_not_clone_again(tmp_path, capsys):
     from mrsan.marl.train import train
 
-    exp = _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=2, imitate_epochs=1)
+    exp = _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=2, imitate_epochs=1, imitate_dagger=1)
     out = train(exp, tmp_path / "run")
     info = json.loads((out / "run.json").read_text())
     assert info["imitation"]["episodes"] == 2 and info["imitation"]["samples"] > 0
+    (dagger,) = info["imitation"]["dagger"]  # one round: the actor drove 2 more cases, all labelled again
+    assert dagger["round"] == 1 and dagger["samples"] > info["imitation"]["samples"]
     assert "train.imitate: actor cloned" in capsys.readouterr().out
     train(exp, tmp_path / "run", env_steps=32)
     assert "train.imitate" not in capsys.readouterr().out
+
+
+def test_dagger_labels_the_states_the_actor_visits(tmp_path):
+    from mrsan.marl.train import _build_model
+    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.vec_factory import make_vec_env
+
+    exp = _experiment(tmp_path)
+    venv, model = _build_model(exp, learned_method(exp), make_vec_env(exp.env, 2, 1, "native"))
+    seeds = demonstration_seeds(5, 1)
+    own = collect_demonstrations(exp.env, "scripted-macro", seeds)
+    driven = collect_demonstrations(exp.env, "scripted-macro", seeds, actor=model.policy)
+    # an untrained actor drives elsewhere than the demonstrator: other states, other labels
+    assert driven["obs"]["self"].shape[1:] == own["obs"]["self"].shape[1:]
+    n = min(len(own["actions"]), len(driven["actions"]))
+    assert not np.allclose(own["obs"]["self"][:n], driven["obs"]["self"][:n])
+    venv.close()
 
 
 def test_behaviour_clone_on_a_fixed_target_learns_it(tmp_path):

@@ -1,6 +1,8 @@
 """Demonstrations: the actor pretrained by behaviour cloning on a hand-written policy's decisions
 (``train.imitate``), before PPO starts (issue 27; CADRL's imitation phase does the same for
-its value network).
+its value network). ``train.imitate_dagger`` rounds of DAgger (Ross et al. 2011) follow: the
+cloned actor drives new training cases, the demonstrator labels the states it visits, and the
+actor is fitted again on everything gathered, so it learns to recover from its own mistakes.
 
 :func:`collect_demonstrations` plays a demonstrator (any registry method acting in the
 run's action mode, e.g. ``scripted-macro``) on training case seeds (below
@@ -41,9 +43,13 @@ def demonstration_seeds(seed: int, episodes: int) -> list[int]:
     return [int(s) for s in rng.integers(0, TRAIN_SEED_LIMIT, int(episodes))]
 
 
-def collect_demonstrations(env_cfg: EnvConfig, demonstrator: str, seeds: list[int]) -> dict:
+def collect_demonstrations(env_cfg: EnvConfig, demonstrator: str, seeds: list[int], actor=None) -> dict:
     """Local observations (batch first, one row per robot decision) and the demonstrator's
-    actions, plus the demonstrator's own outcome on these cases."""
+    actions, plus the outcome of whoever drove on these cases.
+
+    With ``actor`` (a policy with ``predict_local``) the actor drives and the demonstrator only
+    labels the states the actor visits (DAgger; the demonstrator still sees every frame, so its
+    memory follows the episode)."""
     from mrsan.env.parallel_env import CircleCrossingEnv
     from mrsan.eval.policy import strip_global
     from mrsan.eval.registry import load_policy
@@ -67,18 +73,34 @@ def collect_demonstrations(env_cfg: EnvConfig, demonstrator: str, seeds: list[in
         while env.agents:
             local = strip_global(obs)
             act = policy.act(local)
+            drive = act if actor is None else _actor_actions(actor, local)
             travelling = ~env.world.robots.reached[0]
             for i, agent in enumerate(env.agents):
                 if travelling[i]:
                     for k in LOCAL_KEYS:
                         obs_rows[k].append(np.asarray(local[agent][k], dtype=np.float32))
                     actions.append(np.asarray(act[agent], dtype=np.float32))
-            obs, _, _, _, infos = env.step(act)
+            obs, _, _, _, infos = env.step(drive)
         successes += next(iter(infos.values()))["outcome"] == "success"
     if not actions:
         raise ConfigError(f"train.imitate={demonstrator!r}: no demonstration decisions were recorded")
     return {"obs": {k: np.stack(v) for k, v in obs_rows.items()}, "actions": np.stack(actions),
-            "episodes": len(seeds), "demonstrator_success_rate": successes / max(len(seeds), 1)}
+            "episodes": len(seeds), "success_rate": successes / max(len(seeds), 1)}
+
+
+def _actor_actions(actor, local: dict) -> dict:
+    """The actor's deterministic actions for every robot of one env."""
+    agents = list(local)
+    batch = {k: np.stack([local[a][k] for a in agents]) for k in LOCAL_KEYS}
+    acts = actor.predict_local(batch, deterministic=True)
+    return {a: acts[i] for i, a in enumerate(agents)}
+
+
+def merge(a: dict, b: dict) -> dict:
+    """Two demonstration sets as one."""
+    return {"obs": {k: np.concatenate([a["obs"][k], b["obs"][k]]) for k in a["obs"]},
+            "actions": np.concatenate([a["actions"], b["actions"]]),
+            "episodes": a["episodes"] + b["episodes"], "success_rate": a["success_rate"]}
 
 
 def _actor_mean_parameters(policy) -> list[torch.nn.Parameter]:

@@ -279,20 +279,32 @@ def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> dict | None:
     """``train.imitate``: behaviour cloning of the actor on a demonstrator (None when not configured)."""
     if not tc.imitate:
         return None
-    from mrsan.marl.imitation import behaviour_clone, collect_demonstrations, demonstration_seeds
+    from mrsan.marl.imitation import behaviour_clone, collect_demonstrations, demonstration_seeds, merge
 
-    seeds = demonstration_seeds(tc.seed, tc.imitate_episodes)
+    seeds = demonstration_seeds(tc.seed, tc.imitate_episodes * (1 + tc.imitate_dagger))
+    n = tc.imitate_episodes
     start = time.perf_counter()
-    data = collect_demonstrations(exp.env, tc.imitate, seeds)
+    data = collect_demonstrations(exp.env, tc.imitate, seeds[:n])
     collect_s = time.perf_counter() - start
     fit = behaviour_clone(model.policy, data, epochs=tc.imitate_epochs, learning_rate=tc.imitate_lr,
                           log_std=tc.imitate_log_std, seed=tc.seed)
     record = {"demonstrator": tc.imitate, "episodes": data["episodes"],
-              "demonstrator_success_rate": round(data["demonstrator_success_rate"], 4),
-              "collect_wall_s": round(collect_s, 1), **fit}
+              "demonstrator_success_rate": round(data["success_rate"], 4),
+              "collect_wall_s": round(collect_s, 1), **fit, "dagger": []}
     print(f"train.imitate: actor cloned from {tc.imitate} on {data['episodes']} training cases "
-          f"({fit['samples']} decisions, demonstrator success {100 * data['demonstrator_success_rate']:.1f} %): "
+          f"({fit['samples']} decisions, demonstrator success {100 * data['success_rate']:.1f} %): "
           f"mse {fit['mse_before']:.4f} -> {fit['mse_after']:.4f} in {fit['wall_s']:.0f} s", flush=True)
+    for k in range(1, tc.imitate_dagger + 1):  # DAgger: the actor drives, the demonstrator labels
+        t0 = time.perf_counter()
+        visited = collect_demonstrations(exp.env, tc.imitate, seeds[k * n:(k + 1) * n], actor=model.policy)
+        data = merge(data, visited)
+        fit = behaviour_clone(model.policy, data, epochs=tc.imitate_epochs, learning_rate=tc.imitate_lr,
+                              log_std=tc.imitate_log_std, seed=tc.seed + k)
+        record["dagger"].append({"round": k, "actor_success_rate": round(visited["success_rate"], 4),
+                                 "samples": fit["samples"], "mse_after": fit["mse_after"],
+                                 "wall_s": round(time.perf_counter() - t0, 1)})
+        print(f"train.imitate: DAgger round {k}: the cloned actor solved {100 * visited['success_rate']:.1f} % of "
+              f"{n} training cases; refitted on {fit['samples']} decisions, mse {fit['mse_after']:.4f}", flush=True)
     return record
 
 

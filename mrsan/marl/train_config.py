@@ -120,6 +120,8 @@ class TrainConfig:
     imitate_epochs: int = 5        # passes of behaviour cloning over the demonstrations
     imitate_lr: float = 1e-3       # Adam step size of behaviour cloning
     imitate_log_std: float | None = -1.2  # the policy's log-std after cloning (PPO's exploration)
+    imitate_dagger: int = 0        # DAgger rounds after cloning (each: imitate_episodes cases driven
+                                   # by the actor, labelled by the demonstrator, then a refit)
 
     def validate(self) -> None:
         for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):
@@ -128,6 +130,8 @@ class TrainConfig:
         if self.eval_episodes < 0:
             raise ConfigError(f"eval_episodes={self.eval_episodes} must be >= 0")
         if self.imitate is not None:
+            if self.imitate_dagger < 0:
+                raise ConfigError(f"imitate_dagger={self.imitate_dagger} must be >= 0")
             for key in ("imitate_episodes", "imitate_epochs"):
                 if getattr(self, key) < 1:
                     raise ConfigError(f"{key}={getattr(self, key)} must be >= 1 with imitate={self.imitate!r}")
@@ -139,7 +143,8 @@ class TrainConfig:
 #: ``config.yaml`` without the key is read with it (so resuming or reading back old runs works).
 ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"},
                                           "train": {"init_actor_from": None, "imitate": None, "imitate_episodes": 300,
-                                                    "imitate_epochs": 5, "imitate_lr": 1e-3, "imitate_log_std": -1.2},
+                                                    "imitate_epochs": 5, "imitate_lr": 1e-3, "imitate_log_std": -1.2,
+                                                    "imitate_dagger": 0},
                                           "ppo": {"critic_warmup_env_steps": 0, "target_kl": None}}
 
 
