@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-360 study-srnn-critic finals demo clean-cache
+.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
 
 install: $(STAMP)
 
@@ -169,6 +169,33 @@ study-360: install
 	  $(BIN)/mrsan eval --method samarl --config $(STUDY360)/samarl_fov360_h10_r5_critic-st.yaml \
 	    --checkpoint $(STUDY360)/critic-st_s$$s/final --out $(STUDY360)/critic-st_s$${s}_final_eval --no-progress \
 	  || exit 1; done
+
+# The 90 deg study (issue 27; docs/study_90deg.md). The hand-written FOV-limited reference on the
+# three test suites; then arms on S3 with the grid's protocol (90 deg 10&3, 5e5 env steps, critic
+# warm-up 5e4, the Table I SAMARL model), each run's best validation point and last policy on the
+# 500 test cases, and the behaviour diagnostics. Resumable: finished runs and evaluations are read
+# back, not redone. ~1 h of one core per run.
+ST90 := results/runs/study90
+S90 := $(BIN)/mrsan bench learn --stages S3 --runs $(ST90) --out results/bench/study90.json \
+  --set ppo.critic_warmup_env_steps=50000 --set "model.critic_kwargs={local_extractor: st_transformer}"
+ARENA := --set "model.extractor_kwargs={arena_features: true}"
+BC := --set train.imitate=scripted-macro
+ZONE := --set env.macro_turn_zone=0.2
+study-90: install
+	@for c in fov90_h10_r3 fov90_h10_r5 fov360_h10_r5; do [ -f $(ST90)/scripted_$$c/summary.json ] || \
+	  $(BIN)/mrsan eval --method scripted --config configs/env/$$c.yaml --out $(ST90)/scripted_$$c --no-progress || exit 1; done
+	$(S90) --seeds 1 --label gamma995 --set env.gamma=0.995 \
+	  --set train.init_actor_from=results/runs/table1/samarl_fov360_h5_r1_s0/train/best
+	$(S90) --seeds 1 --label bc-arena $(ARENA) $(BC) --env-steps 120000  # stopped at 1.2e5: 0 %, robots reversing
+	$(S90) --seeds 1 --label bc-arena-zone $(ARENA) $(BC) $(ZONE)
+	@for d in $(ST90)/*/samarl_S3_s*; do for p in best final; do [ -f $$d/eval_$$p/summary.json ] || [ ! -d $$d/$$p ] || \
+	  $(BIN)/mrsan eval --method samarl --checkpoint $$d/$$p --config $$d/experiment.yaml --out $$d/eval_$$p --no-progress \
+	  || exit 1; done; done
+	$(BIN)/mrsan diagnose behaviour --method scripted --config configs/env/fov90_h10_r3.yaml --episodes 500 \
+	  --out results/diagnostics/behaviour_scripted_fov90_h10_r3.json
+	$(BIN)/mrsan diagnose behaviour --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
+	  --config configs/env/fov90_h10_r3.yaml --episodes 500 --out results/diagnostics/behaviour_samarl_fov90_h10_r3.json
+	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif

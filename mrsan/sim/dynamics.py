@@ -76,6 +76,20 @@ def robot_step(px, py, vx, vy, theta, ax, ay, theta_cmd, v_pref,
 
 
 @njit(cache=True)
+def _accel_to(dvx, dvy, speed, th, max_accel, time_step):
+    """Acceleration taking the speed, rotated onto heading ``th``, to (dvx, dvy) in one step,
+    scaled down (never clipped per axis) to ``max_accel``."""
+    ax = (dvx - speed * math.cos(th)) / time_step
+    ay = (dvy - speed * math.sin(th)) / time_step
+    a_norm = math.hypot(ax, ay)
+    if a_norm > max_accel:
+        s = max_accel / a_norm
+        ax *= s
+        ay *= s
+    return ax, ay
+
+
+@njit(cache=True)
 def track_velocity(vx, vy, theta, dvx, dvy,
                    max_accel, max_turn, min_turn_radius, time_step, rotate_in_place_speed):
     """Action (ax, ay, theta_cmd) that brings the velocity closest to (dvx, dvy) in one step."""
@@ -84,13 +98,7 @@ def track_velocity(vx, vy, theta, dvx, dvy,
     speed = math.hypot(vx, vy)
     th = limited_heading(theta, theta_cmd, speed, max_turn, min_turn_radius, time_step,
                          rotate_in_place_speed)
-    ax = (dvx - speed * math.cos(th)) / time_step
-    ay = (dvy - speed * math.sin(th)) / time_step
-    a_norm = math.hypot(ax, ay)
-    if a_norm > max_accel:
-        s = max_accel / a_norm
-        ax *= s
-        ay *= s
+    ax, ay = _accel_to(dvx, dvy, speed, th, max_accel, time_step)
     return ax, ay, theta_cmd
 
 
@@ -102,13 +110,7 @@ def brake_and_turn(vx, vy, theta, heading_cmd,
     speed = math.hypot(vx, vy)
     th = limited_heading(theta, heading_cmd, speed, max_turn, min_turn_radius, time_step,
                          rotate_in_place_speed)
-    ax = -speed * math.cos(th) / time_step
-    ay = -speed * math.sin(th) / time_step
-    a_norm = math.hypot(ax, ay)
-    if a_norm > max_accel:
-        s = max_accel / a_norm
-        ax *= s
-        ay *= s
+    ax, ay = _accel_to(0.0, 0.0, speed, th, max_accel, time_step)
     return ax, ay, heading_cmd
 
 
