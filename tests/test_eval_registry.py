@@ -1,5 +1,8 @@
 """Method registry: names, lazy loaders, clear errors, full-view variants."""
 
+import subprocess
+import sys
+
 import pytest
 
 from mrsan.env.config import EnvConfig
@@ -27,10 +30,22 @@ def test_builtin_names_and_variants():
     assert registry.get("samarl").learned and not registry.get("orca").learned
 
 
-def test_orca_loads_lazily():
+def test_orca_full_loads_with_its_view_override():
     pol = registry.load_policy("orca-full", None, EnvConfig())
     assert isinstance(pol, Policy) and pol.action_mode == "direct"
     assert pol.env_cfg.perception == "full"
+
+
+def test_methods_are_imported_only_when_used():
+    """Importing the registry pulls in no baseline and no torch; loading ORCA imports ORCA only."""
+    code = ("import sys; from mrsan.eval import registry; from mrsan.env.config import EnvConfig; "
+            "before = sorted(m for m in sys.modules if m.startswith('baselines') or m == 'torch'); "
+            "registry.load_policy('orca', None, EnvConfig()); "
+            "after = sorted(m for m in sys.modules if m.startswith('baselines') or m == 'torch'); "
+            "print(before, after)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    before, after = out.stdout.strip().split("] [")
+    assert before == "[" and "baselines.orca" in after and "torch" not in after and "cadrl" not in after
 
 
 @pytest.mark.parametrize("loader", ["mrsan_no_such_module.sub:load_policy", "mrsan.eval:no_such_loader"])
