@@ -30,6 +30,25 @@ def test_branches_by_hand():
     assert r(d=2.0, prev=4.0, now=4.1) == pytest.approx(-0.2)
 
 
+def test_potential_shaping_by_hand():
+    """progress_shaping: potential is w·(d_prev − γ·d_now): standing still 5 m away earns
+    w·(1 − γ)·5 = +0.1 per step instead of 0, and it telescopes over any path."""
+    g = C.gamma
+    assert robot_reward(False, False, False, False, 1.0, 5.0, 5.0, *ARGS, g) == pytest.approx(2 * (1 - g) * 5.0)
+    assert robot_reward(False, False, False, False, 1.0, 5.0, 4.75, *ARGS, g) == pytest.approx(2 * (5.0 - g * 4.75))
+    # the discounted sum of shaping terms along a path depends only on its ends: Σγ^k F_k = w(d_0 − γ^K d_K)
+    d = [5.0, 5.5, 6.0, 4.0, 2.0]
+    total = sum(g ** k * robot_reward(False, False, False, False, 1.0, d[k], d[k + 1], *ARGS, g) for k in range(4))
+    assert total == pytest.approx(2 * (d[0] - g ** 4 * d[-1]))
+
+
+def test_potential_shaping_through_the_env():
+    w = one_robot_world(progress_shaping="potential")
+    place(w, (0.0, 0.0), (4.0, 0.0), (0.0, 8.0))
+    w.step(np.array([[[1.0, 0.0, 0.0]]]))
+    assert w.decision.rewards[0, 0] == pytest.approx(2 * (4.0 - C.gamma * 3.875))
+
+
 def one_robot_world(**cfg):
     """A world with one robot and one human placed by hand, humans standing still."""
     c = EnvConfig(**{"num_robots": 1, "num_humans": 1, "action_mode": "direct", **cfg})

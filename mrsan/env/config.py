@@ -66,6 +66,8 @@ class EnvConfig:
     discomfort_dist: float = 0.45
     discomfort_min_penalty: float = -5.0
     progress_weight: float = 2.0
+    # paper: w·(d_{t-1} − d_t) (SPEC §5); potential: w·(d_{t-1} − γ·d_t), policy-invariant shaping
+    progress_shaping: Literal["paper", "potential"] = "paper"
 
     def validate(self) -> None:
         def need(ok: bool, key: str, allowed: str) -> None:

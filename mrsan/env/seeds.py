@@ -22,7 +22,7 @@ SUITE_SPAN = 2**20  # seeds reserved per suite (per configuration)
 METHOD_KEYS = frozenset({
     "action_mode", "decision_interval", "macro_turn_zone", "perception", "belief_forget_s", "history", "gamma",
     "reward_all_reached", "reward_goal", "reward_collision", "discomfort_min_penalty",
-    "progress_weight",
+    "progress_weight", "progress_shaping",
 })
 """EnvConfig keys that do not change which test case a seed makes."""
 

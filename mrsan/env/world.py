@@ -45,7 +45,7 @@ from mrsan.sim.scenarios import new_human_goal, sample_circle_crossing
 (P_DT, P_AMAX, P_MAXTURN, P_RMIN, P_ROTSPEED, P_HUM_VPREF, P_HUM_ORCA_R, P_NDIST, P_MAXN,
  P_THORIZON, P_CIRCLE, P_NOISE, P_GOALCHG, P_FOV_HALF, P_RANGE, P_FULL, P_GAMMA, P_R_ALL,
  P_R_GOAL, P_R_COLL, P_DISC, P_DISC_MIN, P_PROG, P_WP_R, P_MAX_STEPS, P_T, P_MACRO,
- P_BELIEF, P_FORGET, P_BCLAMP, P_TURN_ZONE, N_PARAMS) = range(32)
+ P_BELIEF, P_FORGET, P_BCLAMP, P_TURN_ZONE, P_PROG_DISC, N_PARAMS) = range(33)
 
 #: Margin (m) beyond circle_radius + spawn_noise within which a human's believed position is
 #: kept (``perception: belief``): humans walk between points of the spawn circle.
@@ -209,6 +209,7 @@ def kernel_params(cfg: EnvConfig) -> np.ndarray:
     p[P_T] = cfg.steps_per_decision
     p[P_MACRO] = 1.0 if cfg.action_mode == "macro" else 0.0
     p[P_TURN_ZONE] = cfg.macro_turn_zone
+    p[P_PROG_DISC] = cfg.gamma if cfg.progress_shaping == "potential" else 1.0
     p[P_BELIEF] = 1.0 if cfg.perception == "belief" else 0.0
     p[P_FORGET] = cfg.belief_forget_s
     p[P_BCLAMP] = cfg.circle_radius + cfg.spawn_noise + BELIEF_CLAMP_MARGIN
@@ -348,7 +349,7 @@ def _local_step(e, P, actions, rob, hum, crowd, work, dec, ep):
         goal_now = math.hypot(rgoal[e, i, 0] - rpos[e, i, 0], rgoal[e, i, 1] - rpos[e, i, 1])
         r_local[i] = robot_reward(all_reached, reached_now[i], coll[e, i] != 0, parked[i], hd[i],
                                   goal_prev[i], goal_now, P[P_R_ALL], P[P_R_GOAL], P[P_R_COLL],
-                                  P[P_DISC], P[P_DISC_MIN], P[P_PROG])
+                                  P[P_DISC], P[P_DISC_MIN], P[P_PROG], P[P_PROG_DISC])
     return any_coll, all_reached
 
 
