@@ -332,7 +332,7 @@ def only_labels(results: dict, labels: str | None) -> dict:
 
 def run_learn_bench(args: argparse.Namespace) -> int:
     if getattr(args, "report", False):  # reads the results file: --out PATH, else the repository's
-        from mrsan.bench.output import DEFAULT_OUT, resolve_out
+        from mrsan.commands.bench_output import DEFAULT_OUT, resolve_out
 
         path = resolve_out(args.out or DEFAULT_OUT, "learn")
         if not path.is_file():

@@ -11,7 +11,7 @@ import argparse
 import json
 import sys
 
-from mrsan.bench.output import DEFAULT_OUT, resolve_out
+from mrsan.commands.bench_output import DEFAULT_OUT, resolve_out
 from mrsan.run_info import repository_root
 
 
