@@ -174,7 +174,8 @@ study-360: install
 # three test suites; then arms on S3 with the grid's protocol (90 deg 10&3, 5e5 env steps, critic
 # warm-up 5e4, the Table I SAMARL model), each run's best validation point and last policy on the
 # 500 test cases, and the behaviour diagnostics. Resumable: finished runs and evaluations are read
-# back, not redone. ~1 h of one core per run.
+# back, not redone. ~1 h of one core per run. The probes bc-arena and bc-arena-zone were stopped
+# early by hand (their folders keep the curves and the policy at 0 env steps; docs/study_90deg.md).
 ST90 := results/runs/study90
 S90 := $(BIN)/mrsan bench learn --stages S3 --runs $(ST90) --out results/bench/study90.json \
   --set ppo.critic_warmup_env_steps=50000 --set "model.critic_kwargs={local_extractor: st_transformer}"
@@ -186,8 +187,12 @@ study-90: install
 	  $(BIN)/mrsan eval --method scripted --config configs/env/$$c.yaml --out $(ST90)/scripted_$$c --no-progress || exit 1; done
 	$(S90) --seeds 1 --label gamma995 --set env.gamma=0.995 \
 	  --set train.init_actor_from=results/runs/table1/samarl_fov360_h5_r1_s0/train/best
-	$(S90) --seeds 1 --label bc-arena $(ARENA) $(BC) --env-steps 120000  # stopped at 1.2e5: 0 %, robots reversing
-	$(S90) --seeds 1 --label bc-arena-zone $(ARENA) $(BC) $(ZONE)
+	$(S90) --seeds 2 --label bc-dagger $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 --set train.imitate_dagger=2
+	@[ -f $(ST90)/bc-dagger-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/run
+	@[ -f $(ST90)/bc-dagger-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
+	  --checkpoint $(ST90)/bc-dagger-only/run/final --config $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/eval_final
+	@[ -f $(ST90)/bc-dagger-only/behaviour.json ] || $(BIN)/mrsan diagnose behaviour --method samarl --episodes 500 \
+	  --checkpoint $(ST90)/bc-dagger-only/run/final --config $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/behaviour.json
 	@for d in $(ST90)/*/samarl_S3_s*; do for p in best final; do [ -f $$d/eval_$$p/summary.json ] || [ ! -d $$d/$$p ] || \
 	  $(BIN)/mrsan eval --method samarl --checkpoint $$d/$$p --config $$d/experiment.yaml --out $$d/eval_$$p --no-progress \
 	  || exit 1; done; done
@@ -195,6 +200,9 @@ study-90: install
 	  --out results/diagnostics/behaviour_scripted_fov90_h10_r3.json
 	$(BIN)/mrsan diagnose behaviour --method samarl --checkpoint $(CK)/samarl_fov90_h10_r3.zip \
 	  --config configs/env/fov90_h10_r3.yaml --episodes 500 --out results/diagnostics/behaviour_samarl_fov90_h10_r3.json
+	$(BIN)/mrsan plot curves --out results/figures/study90_s3_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r3_s$(s)/train) \
+	  gamma995=$(ST90)/gamma995/samarl_S3_s0 bc-dagger-s0=$(ST90)/bc-dagger/samarl_S3_s0 bc-dagger-s1=$(ST90)/bc-dagger/samarl_S3_s1 \
+	  bc-arena=$(ST90)/bc-arena/samarl_S3_s0 bc-arena-zone=$(ST90)/bc-arena-zone/samarl_S3_s0
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
