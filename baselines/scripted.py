@@ -37,7 +37,7 @@ suites only (``mrsan eval --suite validation``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
@@ -87,7 +87,6 @@ class _RobotState:
     robots: _Memory
     phase: str = "lane"   # lane -> stage -> dash (-> back to stage when a dash is unsafe)
     t: float = 0.0
-    extra: dict = field(default_factory=dict)
 
 
 def _wrap(a):
