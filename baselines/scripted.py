@@ -43,6 +43,7 @@ from typing import Mapping
 import numpy as np
 
 from mrsan.env.config import EnvConfig
+from mrsan.eval.behaviour import band_radius
 from mrsan.eval.policy import LocalObs, Policy
 from mrsan.sim.dynamics import heading_limit
 
@@ -54,7 +55,6 @@ from mrsan.env.observations import (E_PX, E_PY, E_RADIUS, E_VISIBLE, E_VX, E_VY,
 @dataclass(frozen=True)
 class ScriptedParams:
     lane_radius: float = 7.5        # m from the centre: the lane the robots travel round
-    band_pad: float = 0.25          # humans stay within circle_radius + spawn_noise + this
     view_cone_deg: float = 45.0     # velocities allowed within ± this of the heading
     memory_s: float = 3.0           # how long an unseen entity is remembered
     margin_rate: float = 0.3        # m of extra margin per s of a memory's age
@@ -119,7 +119,7 @@ class ScriptedPolicy(Policy):
     def reset(self, env_cfg: EnvConfig) -> None:
         cfg = env_cfg.replace(action_mode=self.action_mode) if env_cfg.action_mode != self.action_mode else env_cfg
         self.env_cfg = cfg
-        self._band = cfg.circle_radius + cfg.spawn_noise + self.params.band_pad
+        self._band = band_radius(cfg)  # humans stay within it
         self._state = {}
 
     def _robot(self, agent: str, obs: LocalObs) -> _RobotState:
