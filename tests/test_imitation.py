@@ -64,7 +64,8 @@ def test_cloning_fits_the_actor_and_sets_the_exploration(tmp_path):
     method = learned_method(exp)
     venv, model = _build_model(exp, method, make_vec_env(exp.env, 2, 1, "native"))
     critic_before = [p.detach().clone() for p in model.policy.critic_parameters()]
-    record = _imitate(model, exp, method.train)
+    record, data = _imitate(model, exp, method.train)
+    assert data["actions"].shape[0] == record["samples"]
     assert record["mse_after"] < 0.5 * record["mse_before"]
     assert record["samples"] > 0 and record["demonstrator"] == "scripted-macro"
     assert torch.allclose(model.policy.log_std, torch.full_like(model.policy.log_std, -1.5))
@@ -116,3 +117,64 @@ def test_behaviour_clone_on_a_fixed_target_learns_it(tmp_path):
     fit = behaviour_clone(model.policy, demo, epochs=30, learning_rate=3e-3, log_std=None)
     assert fit["mse_after"] < 0.01 < fit["mse_before"]
     venv.close()
+
+
+def test_bc_coef_without_demonstrations_is_a_one_line_error(tmp_path):
+    from mrsan.marl.train_config import learned_method
+
+    exp = _experiment(tmp_path)
+    exp = load_experiment(_write(tmp_path, exp, ppo={"n_steps": 4, "bc_coef": 0.5}))
+    with pytest.raises(ConfigError, match=r"ppo.bc_coef=0.5 needs demonstrations; set train.imitate") as err:
+        learned_method(exp)
+    assert "\n" not in str(err.value)
+
+
+def _write(tmp_path, exp, **sections):
+    data = yaml.safe_load(open(exp.path)) | sections
+    path = tmp_path / "edited.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_the_bc_term_pulls_the_actor_to_its_demonstrations_and_is_not_saved(tmp_path):
+    from mrsan.marl.mappo import MAPPO
+    from mrsan.marl.train import _build_model
+    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.vec_factory import make_vec_env
+
+    exp = load_experiment(_write(tmp_path, _experiment(tmp_path), ppo={"n_steps": 8, "bc_coef": 50.0},
+                                 train={"imitate": "scripted-macro", "num_copies": 2, "env_steps": 64,
+                                        "eval_episodes": 0, "progress_bar": False, "vec_backend": "native"}))
+    venv, model = _build_model(exp, learned_method(exp), make_vec_env(exp.env, 2, 1, "native"))
+    demo = collect_demonstrations(exp.env, "scripted-macro", demonstration_seeds(3, 1))
+    demo["actions"] = np.tile(np.array([[0.3, -0.2]], np.float32), (len(demo["actions"]), 1))
+    model.set_demonstrations(demo, seed=1)
+    with torch.no_grad():
+        before = float(model._bc_loss(256))
+    model.learn(4 * 8 * venv.num_envs)
+    assert model.last_update["bc_loss"] > 0
+    with torch.no_grad():
+        assert float(model._bc_loss(256)) < 0.5 * before  # the PPO updates moved the mean to the target
+    model.save(tmp_path / "m.zip")
+    loaded = MAPPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.demonstrations is None and loaded.bc_coef == 50.0
+    with pytest.raises(ValueError, match="no demonstrations"):
+        loaded.train()
+    venv.close()
+
+
+def test_a_bc_run_keeps_its_demonstrations_to_resume(tmp_path):
+    from mrsan.marl.train import train
+
+    exp = load_experiment(_write(tmp_path, _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=2,
+                                                       imitate_epochs=1),
+                                 ppo={"n_steps": 4, "critic_warmup_env_steps": 0, "bc_coef": 1.0}))
+    out = train(exp, tmp_path / "run")
+    with np.load(out / "checkpoints" / "demonstrations.npz") as f:
+        n = f["actions"].shape[0]
+        assert n == json.loads((out / "run.json").read_text())["imitation"]["samples"]
+        assert f["obs_humans"].shape[0] == n
+    train(exp, tmp_path / "run", env_steps=32)  # resumes with the run's own demonstrations
+    (out / "checkpoints" / "demonstrations.npz").unlink()
+    with pytest.raises(ConfigError, match="demonstrations .* are missing"):
+        train(exp, tmp_path / "run", env_steps=48)

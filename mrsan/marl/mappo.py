@@ -18,7 +18,13 @@ rollout buffer). Two options make it differ from SB3's:
   the actor is left as it is (a run whose actor starts from another policy,
   ``train.init_actor_from``, would otherwise be steered by a critic that knows nothing yet).
 
-With all three off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
+* ``bc_coef``: a behaviour-cloning term, ``bc_coef`` × the squared error of the actor's mean
+  against a demonstrator's actions on a mini-batch of demonstrations (``set_demonstrations``,
+  from ``train.imitate``), added to every mini-batch's loss while the actor trains: PPO
+  improves the cloned actor and the term keeps it near its demonstrator's behaviour (the
+  demonstrations are not saved with the model; the trainer keeps them in the run folder).
+
+With all four off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
 statistics (approximate KL, policy std, clip fraction, …) are kept in ``last_update``
 for the training curve.
 """
@@ -56,22 +62,44 @@ class MAPPO(PPO):
     :param active_masks: leave parked robots' samples out of the policy and entropy terms
     :param separate_grad_clip: clip the actor's and the critic's gradient norms separately
     :param critic_warmup_updates: updates at the start that train the critic only
+    :param bc_coef: weight of the behaviour-cloning term (0: none)
     :param num_robots: N (to read the at-goal flags in ``global``)
     :param num_humans: M (ditto)
     All other arguments are SB3 ``PPO``'s.
     """
 
     def __init__(self, *args, active_masks: bool = False, separate_grad_clip: bool = False,
-                 critic_warmup_updates: int = 0, num_robots: int = 1, num_humans: int = 0, **kwargs):
+                 critic_warmup_updates: int = 0, num_robots: int = 1, num_humans: int = 0,
+                 bc_coef: float = 0.0, **kwargs):
         self.active_masks = bool(active_masks)
+        self.bc_coef = float(bc_coef)
+        self.demonstrations: dict | None = None
         self.critic_warmup_updates = int(critic_warmup_updates)
         self.separate_grad_clip = bool(separate_grad_clip)
         self.num_robots, self.num_humans = int(num_robots), int(num_humans)
         self.last_update: dict[str, float] = {}
         super().__init__(*args, **kwargs)
 
+    def _excluded_save_params(self) -> list[str]:
+        return super()._excluded_save_params() + ["demonstrations", "_bc_generator"]
+
+    def set_demonstrations(self, data: dict, seed: int = 0) -> None:
+        """The demonstrations of the behaviour-cloning term: ``{"obs": {key: [S, ...]}, "actions": [S, A]}``."""
+        self.demonstrations = {"obs": {k: th.as_tensor(v) for k, v in data["obs"].items()},
+                               "actions": th.as_tensor(data["actions"])}
+        self._bc_generator = th.Generator().manual_seed(int(seed))
+
+    def _bc_loss(self, batch_size: int) -> th.Tensor:
+        """The squared error of the actor's mean on a random mini-batch of demonstrations."""
+        demos = self.demonstrations
+        idx = th.randint(0, demos["actions"].shape[0], (batch_size,), generator=self._bc_generator)
+        mean = self.policy.actor_mean({k: v[idx] for k, v in demos["obs"].items()})
+        return ((mean - demos["actions"][idx]) ** 2).sum(dim=-1).mean()
+
     def train(self) -> None:
-        if not (self.active_masks or self.separate_grad_clip or self.critic_warming_up()):
+        if self.bc_coef > 0 and self.demonstrations is None:
+            raise ValueError("ppo.bc_coef > 0 but no demonstrations were given (MAPPO.set_demonstrations)")
+        if not (self.active_masks or self.separate_grad_clip or self.critic_warming_up() or self.bc_coef > 0):
             super().train()
             self._remember_sb3_stats()
         else:
@@ -108,7 +136,9 @@ class MAPPO(PPO):
         if self.separate_grad_clip:  # MAPPOPolicy: actor and critic share no parameter
             actor_params, critic_params = policy.actor_parameters(), policy.critic_parameters()
 
+        use_bc = getattr(self, "bc_coef", 0.0) > 0 and actor_weight > 0
         pg_losses, value_losses, entropy_losses, clip_fractions, approx_kls, actives = [], [], [], [], [], []
+        bc_losses = []
         first_update, epochs_done, stop = self._n_updates, 0, False
         for _epoch in range(self.n_epochs):
             for batch in self.rollout_buffer.get(self.batch_size):
@@ -140,6 +170,10 @@ class MAPPO(PPO):
                 value_loss = F.mse_loss(batch.returns, values)  # parked robots still get the team bonus
 
                 loss = actor_weight * (policy_loss + self.ent_coef * entropy_loss) + self.vf_coef * value_loss
+                if use_bc:
+                    bc_loss = self._bc_loss(len(log_prob))
+                    loss = loss + self.bc_coef * bc_loss
+                    bc_losses.append(float(bc_loss.detach()))
                 if not th.isfinite(loss):
                     raise TrainingDiverged(f"training stopped: the loss became {float(loss)} in update "
                                            f"{self._n_updates // max(self.n_epochs, 1) + 1} (policy "
@@ -173,6 +207,8 @@ class MAPPO(PPO):
                  "entropy_loss": float(np.mean(entropy_losses)), "active_fraction": float(np.mean(actives)),
                  "explained_variance": float(explained_variance(self.rollout_buffer.values.flatten(),
                                                                 self.rollout_buffer.returns.flatten()))}
+        if bc_losses:
+            stats["bc_loss"] = float(np.mean(bc_losses))
         if hasattr(policy, "log_std"):
             stats["std"] = float(th.exp(policy.log_std.detach()).mean())
         for k, v in stats.items():

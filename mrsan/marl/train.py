@@ -29,6 +29,7 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 import yaml
 from stable_baselines3.common.callbacks import CallbackList
@@ -101,6 +102,7 @@ class _Run:
         self.model = self.ckpt / "last.zip"
         self.vecnorm = self.ckpt / "last_vecnormalize.pkl"
         self.state = self.ckpt / "last_state.json"
+        self.demonstrations = self.ckpt / "demonstrations.npz"  # ppo.bc_coef's data, for resuming
         self.curve = out / "curve.csv"
         self.config = out / "config.yaml"
         self.run_json = out / "run.json"
@@ -170,7 +172,9 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     venv.seed(tc.seed + 7919 * (state.segments - 1))  # every segment draws new training cases
     venv, model = _load_model(run, venv) if resuming else _build_model(exp, method, venv)
     warm_start = None if resuming else _warm_start(model, tc, resolved)
-    imitation = None if resuming else _imitate(model, exp, tc)
+    imitation, demonstrations = (None, None) if resuming else _imitate(model, exp, tc)
+    if method.ppo.bc_coef > 0:
+        _keep_demonstrations(run, model, demonstrations, tc.seed + state.segments)
     compiled = compile_extractors(model.policy, tc.torch_threads) if tc.compile else []
     if compiled:
         print(f"train.compile: {', '.join(compiled)} compiled for rollout and update "
@@ -254,7 +258,7 @@ def _build_model(exp: Experiment, method: LearnedMethod, venv) -> tuple[VecNorma
                   seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
                   separate_grad_clip=pc.separate_grad_clip, target_kl=pc.target_kl,
                   num_robots=exp.env.num_robots,
-                  critic_warmup_updates=warmup_updates, num_humans=exp.env.num_humans)
+                  critic_warmup_updates=warmup_updates, num_humans=exp.env.num_humans, bc_coef=pc.bc_coef)
     return venv, model
 
 
@@ -275,10 +279,28 @@ def _warm_start(model: MAPPO, tc: TrainConfig, resolved: dict) -> dict | None:
     return warm
 
 
-def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> dict | None:
-    """``train.imitate``: behaviour cloning of the actor on a demonstrator (None when not configured)."""
+def _keep_demonstrations(run: _Run, model: MAPPO, data: dict | None, seed: int) -> None:
+    """Give ``ppo.bc_coef``'s demonstrations to the model: this segment's (also written to the run
+    folder) or, when resuming, the run folder's."""
+    if data is None:
+        if not run.demonstrations.exists():
+            raise ConfigError(f"{run.out}: ppo.bc_coef > 0 but the run's demonstrations ({run.demonstrations}) are "
+                              "missing; they are written when the run starts: train it afresh into a new --out")
+        with np.load(run.demonstrations) as f:
+            data = {"obs": {k[4:]: f[k] for k in f.files if k.startswith("obs_")}, "actions": f["actions"]}
+    else:
+        run.ckpt.mkdir(parents=True, exist_ok=True)
+        tmp = run.ckpt / ".demonstrations.tmp.npz"
+        np.savez(tmp, actions=data["actions"], **{f"obs_{k}": v for k, v in data["obs"].items()})
+        tmp.replace(run.demonstrations)
+    model.set_demonstrations(data, seed=seed)
+
+
+def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> tuple[dict | None, dict | None]:
+    """``train.imitate``: behaviour cloning of the actor on a demonstrator; its record and the
+    demonstrations it fitted (None, None when not configured)."""
     if not tc.imitate:
-        return None
+        return None, None
     from mrsan.marl.imitation import behaviour_clone, collect_demonstrations, demonstration_seeds, merge
 
     seeds = demonstration_seeds(tc.seed, tc.imitate_episodes * (1 + tc.imitate_dagger))
@@ -305,7 +327,7 @@ def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> dict | None:
                                  "wall_s": round(time.perf_counter() - t0, 1)})
         print(f"train.imitate: DAgger round {k}: the cloned actor solved {100 * visited['success_rate']:.1f} % of "
               f"{n} training cases; refitted on {fit['samples']} decisions, mse {fit['mse_after']:.4f}", flush=True)
-    return record
+    return record, data
 
 
 def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: TrainingState, warm_start: dict | None,

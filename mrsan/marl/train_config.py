@@ -60,6 +60,11 @@ class PPOConfig:
     # stop an update's epochs early once a mini-batch's approximate KL exceeds 1.5 × this
     # (SB3's ``target_kl``); None: every epoch runs
     target_kl: float | None = None
+    # weight of a behaviour-cloning term in every PPO mini-batch: the squared error of the
+    # actor's mean against train.imitate's demonstrations (and DAgger labels), so that PPO
+    # improves the cloned actor without leaving its demonstrator's behaviour (needs
+    # train.imitate; mrsan/marl/imitation.py); 0: off, PPO alone
+    bc_coef: float = 0.0
 
     def validate(self) -> None:
         if self.n_steps < 2:
@@ -74,6 +79,8 @@ class PPOConfig:
             raise ConfigError(f"target_kl={self.target_kl} must be > 0 (or null: no early stop)")
         if not self.learning_rate > 0:
             raise ConfigError(f"learning_rate={self.learning_rate} must be > 0")
+        if not self.bc_coef >= 0:
+            raise ConfigError(f"bc_coef={self.bc_coef} must be >= 0 (0: no behaviour-cloning term)")
 
 
 #: Named presets: keys that differ from the dataclass defaults (which are ``default``).
@@ -145,7 +152,7 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"},
                                           "train": {"init_actor_from": None, "imitate": None, "imitate_episodes": 300,
                                                     "imitate_epochs": 5, "imitate_lr": 1e-3, "imitate_log_std": -1.2,
                                                     "imitate_dagger": 0},
-                                          "ppo": {"critic_warmup_env_steps": 0, "target_kl": None}}
+                                          "ppo": {"critic_warmup_env_steps": 0, "target_kl": None, "bc_coef": 0.0}}
 
 
 def with_added_keys(saved: dict[str, Any]) -> dict[str, Any]:
@@ -165,6 +172,10 @@ class LearnedMethod:
 
 
 def learned_method(exp: Experiment) -> LearnedMethod:
-    return LearnedMethod(exp.parse("model", lambda s: from_mapping(ModelConfig, s, "model.")),
-                         exp.parse("ppo", ppo_config),
-                         exp.parse("train", lambda s: from_mapping(TrainConfig, s, "train.")))
+    method = LearnedMethod(exp.parse("model", lambda s: from_mapping(ModelConfig, s, "model.")),
+                           exp.parse("ppo", ppo_config),
+                           exp.parse("train", lambda s: from_mapping(TrainConfig, s, "train.")))
+    if method.ppo.bc_coef > 0 and not method.train.imitate:
+        raise ConfigError(f"{exp.path}: ppo.bc_coef={method.ppo.bc_coef} needs demonstrations; set train.imitate "
+                          "(e.g. scripted-macro) or ppo.bc_coef: 0")
+    return method
