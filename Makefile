@@ -35,7 +35,7 @@ figures: install
 	  --checkpoints samarl-ppo=$(CK)/samarl_ppo_fov90_h10_r3.zip,samarl-srnn=$(CK)/samarl_srnn_fov90_h10_r3.zip,samarl=$(CK)/samarl_fov90_h10_r3.zip
 
 # Why SAMARL fails on 90° 10&3: every collision of the 500 test cases (the from-scratch policies
-# of seeds 0 and 1 that the README's analysis is about; the 90° 10&5 one and the S1-curriculum
+# of seeds 0 and 1 that docs/results.md's analysis is about; the 90° 10&5 one and the S1-curriculum
 # 90° 10&3 one, seed 0 with the joint-state critic, were shipped until the critic-st cells
 # replaced them and stay in their run folders).
 JC := results/runs/table1_joint_critic
@@ -54,8 +54,8 @@ diagnose: install
 	  --config configs/env/fov90_h10_r5.yaml --out results/diagnostics/collisions_samarl_fov90_h10_r5_critic_st.json
 
 # The last policy (end of the 5e5 budget) of every finished Table I grid cell on the same
-# 500 test cases, beside the best validation point that Table I evaluates (README, "Best point
-# or last policy"). Skips cells already evaluated; ~0.5-2 min per cell.
+# 500 test cases, beside the best validation point that Table I evaluates (docs/interpretations.md, "Best
+# point or last policy"). Skips cells already evaluated; ~0.5-2 min per cell.
 FINALS := results/runs/table1_final
 finals: install
 	@for d in results/runs/table1/*_fov90_h10_r[35]_s* results/runs/table1/*_fov360_h10_r5_s*; do c=$$(basename $$d); \
@@ -64,12 +64,15 @@ finals: install
 	    $(BIN)/mrsan eval --method $$m --checkpoint $$d/train/final --config $$d/experiment.yaml \
 	      --out $(FINALS)/$$c --no-progress || exit 1; fi; done
 
-# Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue):
+# Retrain everything behind Table I (hours to days on 2 cores; resumable: rerun to continue; the
+# run tables' training minutes sum to about 10 h for seed 0 and 26 h for SEEDS="0 1 2", measured
+# with other runs sharing the cores; the sweep runs one cell at a time on 2 cores):
 # CADRL on the three columns, then the nine learned cells, first seed of every cell before any
 # second seed. Finished policies land in results/checkpoints/, run folders in results/runs/,
-# and every run's state, budget and wall time in results/runs/{cadrl,table1}/runs.md. The README
-# copies those tables and Table I; tests/test_readme.py fails until the new ones are copied in.
-# On a cluster: add SWEEP_FLAGS="--backend ray --address auto" (README, "Scaling out").
+# and every run's state, budget and wall time in results/runs/{cadrl,table1}/runs.md. README.md
+# copies Table I and docs/results.md copies Table I and those tables; tests/test_readme.py fails
+# until the new ones are copied in.
+# On a cluster: add SWEEP_FLAGS="--backend ray --address auto" (docs/scaling.md, "Scaling out").
 SEEDS ?= 0
 reproduce: install
 	$(BIN)/mrsan sweep configs/sweeps/cadrl.yaml --seeds "$(SEEDS)" --out results/runs/cadrl $(SWEEP_FLAGS)
@@ -85,7 +88,7 @@ bench: install
 bench-learn: install
 	$(BIN)/mrsan bench learn --stages S1,S2,S3,S4 --out
 
-# The settings study behind the defaults (README, "Interpretations"). Finished runs under
+# The settings study behind the defaults (docs/interpretations.md, "Interpretations"). Finished runs under
 # runs/bench_learn/<label>/ are read back, so this reruns only what is missing. Arms marked
 # `linear` were measured with SB3's unbounded Gaussian mean (before model.action_mean: disc).
 L := $(BIN)/mrsan bench learn --stages S1 --out
@@ -108,7 +111,7 @@ study-s1: install
 
 # 90 deg 10&3 (Table I column 1): the bounded waypoint mean (default) against SB3's, critic
 # variants, the S1 curriculum and full view; 1-3 seeds per arm (25-45 min per run on one core).
-# The README's test-suite numbers evaluate each run's best point with `mrsan eval --checkpoint
+# The test-suite numbers of docs/interpretations.md evaluate each run's best point with `mrsan eval --checkpoint
 # runs/bench_learn/<label>/<run>/best` (full-view arms: results/runs/full_view_probe/fov90_h10_r3_full.yaml);
 # results/runs/study_s3/<label>_s<K>_final evaluates .../final, the run's last policy, the same way.
 S3 := $(BIN)/mrsan bench learn --stages S3 --out
@@ -147,7 +150,7 @@ study-s3: install
 	  --set "model.critic_kwargs={local_extractor: st_transformer}"
 	$(BIN)/mrsan bench learn --report --only default,disc-ascritic,linear-mean,lr-linear,critic-scaled,target-kl-0.01,copies32,curriculum-s1,curriculum-s1-critic-as-scaled,curriculum-s1-full-view,curriculum-full-view,curriculum-s1-d64h2,curriculum-s1-history10,curriculum-s1-critic-st
 
-# The fairness arm for SAMARL-SRNN (README, "What we would change next"): its 90 deg 10&3 cells
+# The fairness arm for SAMARL-SRNN (docs/results.md, "What we would change next"): its 90 deg 10&3 cells
 # with a critic like SAMARL's (joint state + an SRNN of its own over the robot's view), the grid's
 # protocol, three seeds (~1 h of one core each); compare with results/runs/table1/samarl-srnn_fov90_h10_r3_s<K>.
 study-srnn-critic: install
