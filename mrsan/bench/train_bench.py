@@ -1,7 +1,10 @@
-"""Training throughput: each extractor trained with MAPPO for a fixed env-step budget.
+"""Training throughput: what Table I trains, beside an MLP, for a fixed env-step budget.
 
-Runs ``mrsan.marl.train.train`` for MLP, SRNN and the ST-transformer on 90° 10&3 (no
-validation, no mid-run checkpoints) in one process with the defaults of ``mrsan train``
+Runs ``mrsan.marl.train.train`` on 90° 10&3 (no validation, no mid-run checkpoints) in one
+process for the MLP extractor (the default model with ``extractor: mlp``: the yardstick)
+and for each learned method's Table I configuration as it is trained (its
+``configs/<method>_fov90_h10_r3.yaml``: SAMARL with its ST critic, SAMARL-SRNN, SAMARL-PPO),
+with the defaults of ``mrsan train``
 (``--compile`` sets ``train.compile``), and reports env-steps/s (one Δt of the team)
 after the first rollout and update (the rate a long run trains at; one-time costs such as
 compiling are left out, and the whole-run rate is given beside it), agent-steps/s and the
@@ -22,20 +25,27 @@ import yaml
 
 from mrsan.run_info import write_json
 
-EXTRACTORS = ("mlp", "srnn", "st_transformer")
+#: case -> the Table I config it trains (None: the default model with the MLP extractor)
+CASES = {"mlp": None, "samarl": "configs/samarl_fov90_h10_r3.yaml",
+         "samarl-srnn": "configs/samarl_srnn_fov90_h10_r3.yaml", "samarl-ppo": "configs/samarl_ppo_fov90_h10_r3.yaml"}
 
 
-def _experiment(extractor: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False):
+def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False):
     from mrsan.experiment import load_experiment
+    from mrsan.run_info import repository_root
 
-    data = {"name": f"bench_{extractor}", "method": "samarl",
-            "env": {"fov_deg": 90, "num_humans": 10, "num_robots": 3},
-            "model": {"extractor": extractor, "centralized_critic": True},
-            "train": {"env_steps": env_steps, "eval_episodes": 0, "checkpoint_minutes": 1e6,
-                      "progress_bar": False, "vec_backend": backend, "torch_threads": threads}}
+    if CASES[case] is None:
+        data = {"name": f"bench_{case}", "method": "samarl",
+                "env": {"fov_deg": 90, "num_humans": 10, "num_robots": 3},
+                "model": {"extractor": "mlp", "centralized_critic": True}}
+    else:
+        data = yaml.safe_load((repository_root() / CASES[case]).read_text())
+    data["train"] = dict(data.get("train") or {}) | {
+        "env_steps": env_steps, "eval_episodes": 0, "checkpoint_minutes": 1e6, "progress_bar": False,
+        "vec_backend": backend, "torch_threads": threads}
     if compiled:  # otherwise train.compile keeps its default (what `mrsan train` does)
         data["train"]["compile"] = True
-    path = tmp / f"{extractor}_{backend}.yaml"
+    path = tmp / f"{case}_{backend}.yaml"
     path.write_text(yaml.safe_dump(data))
     return load_experiment(path)
 
@@ -65,26 +75,27 @@ def run_train_bench(args: argparse.Namespace) -> int:
     status = sys.stderr if getattr(args, "json", False) else sys.stdout  # --json: stdout is JSON only
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
                "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads,
-               "compile": compiled, "runs": []}
+               "compile": compiled, "configs": {k: v for k, v in CASES.items() if v}, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for backend in backends:
             rates = {}
-            for extractor in EXTRACTORS:
-                exp = _experiment(extractor, env_steps, backend, threads, tmp, compiled)
-                out = train(exp, tmp / f"run_{extractor}_{backend}", progress_bar=False)
+            for case in CASES:
+                exp = _experiment(case, env_steps, backend, threads, tmp, compiled)
+                out = train(exp, tmp / f"run_{case}_{backend}", progress_bar=False)
                 info = json.loads((out / "run.json").read_text())
                 steady = steady_env_steps_per_s(out / "sb3" / "segment_1" / "progress.csv")
                 if steady is None:  # too short to leave the first update out
-                    print(f"{extractor}: fewer than 3 rollouts; the rate below is over the whole run "
+                    print(f"{case}: fewer than 3 rollouts; the rate below is over the whole run "
                           "(raise --env-steps)", file=status)
                     steady = info["env_steps_per_s"]
-                rates[extractor] = steady
-                results["runs"].append({"extractor": extractor, "backend": backend,
+                rates[case] = steady
+                results["runs"].append({"case": case, "config": CASES[case], "extractor": exp.sections.get("model", {}).get("extractor", "st_transformer"),
+                                        "backend": backend,
                                         "env_steps": info["env_steps"], "wall_s": info["wall_s"],
                                         "env_steps_per_s": steady, "agent_steps_per_s": steady * 3,
                                         "whole_run_env_steps_per_s": info["env_steps_per_s"]})
-                print(f"{backend:9s} {extractor:15s} {steady:8.0f} env-steps/s after the first update "
+                print(f"{backend:9s} {case:12s} {steady:8.0f} env-steps/s after the first update "
                       f"({info['env_steps_per_s']:.0f} over the whole run of {info['wall_s']:.1f} s)",
                       flush=True, file=status)
             for r in results["runs"]:

@@ -1,4 +1,4 @@
-"""``mrsan bench env|train|learn``: throughput and learning benchmarks.
+"""``mrsan bench env|train|profile|learn|soak``: throughput, profile and learning benchmarks.
 
 Results go to stdout (``--json``: JSON only, status lines on stderr). A file is written only
 when asked: ``--out`` alone writes the repository's ``results/bench/<what>.json`` (found from
@@ -16,8 +16,10 @@ from mrsan.run_info import repository_root
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=["env", "train", "learn", "soak"],
+    p.add_argument("what", choices=["env", "train", "profile", "learn", "soak"],
                    help="env: simulator throughput; train: training env-steps/s per extractor; "
+                        "profile: where one PPO iteration's time goes and the share of the CPU's "
+                        "multiply-add rate it reaches (--config, default Table I's SAMARL at 90° 10&3); "
                         "learn: the learning ladder (validation success vs env steps); soak: random and "
                         "ORCA episodes of every Table I configuration with every physics invariant checked")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -30,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backends", default="supersuit,native", help="vec backends to measure (train)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (train)")
     p.add_argument("--compile", action="store_true", help="train: with train.compile true (default: as mrsan train, eager)")
+    p.add_argument("--config", help="profile: the experiment YAML to profile (default configs/samarl_fov90_h10_r3.yaml)")
+    p.add_argument("--iterations", type=int, default=6, help="profile: rollout+update iterations timed")
     p.add_argument("--stages", help="learn: comma-separated stages (default S1,S2,S3,S4)")
     p.add_argument("--seeds", type=int, default=1, help="learn: seeds per stage")
     p.add_argument("--first-seed", type=int, default=0, help="learn: first training seed")
@@ -92,6 +96,10 @@ def run(args: argparse.Namespace) -> int:
         if args.out:
             print(f"wrote {write_json(args.out, results)}", file=sys.stderr if args.json else sys.stdout)
         return 0
+    if args.what == "profile":
+        from mrsan.bench.train_profile import run_profile_bench
+
+        return run_profile_bench(args)
     if args.what == "learn":
         from mrsan.bench.learn_bench import run_learn_bench
 
