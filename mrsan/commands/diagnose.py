@@ -44,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     from mrsan.eval.collisions import collision_records, summarize_collisions
     from mrsan.eval.suites import make_suite
     from mrsan.experiment import load_experiment
-    from mrsan.run_info import provenance, write_json
+    from mrsan.commands.stored_paths import stored_path, stored_provenance
+    from mrsan.run_info import write_json
 
     env_cfg = load_experiment(args.config).env
     suite = make_suite(env_cfg, args.episodes, "test")
@@ -52,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
     summary = summarize_collisions(records, len(suite), env_cfg.fov_deg)
     print(json.dumps(summary, indent=2))
     if args.out:
-        write_json(args.out, {"method": args.method, "checkpoint": args.checkpoint, "config": suite.name,
-                              "summary": summary, "records": records, "provenance": provenance()})
+        write_json(args.out, {"method": args.method, "checkpoint": stored_path(args.checkpoint), "config": suite.name,
+                              "summary": summary, "records": records, "provenance": stored_provenance()})
         print(f"wrote {args.out}")
     return 0
 
@@ -64,7 +65,8 @@ def run_behaviour(args: argparse.Namespace) -> int:
     from mrsan.eval.behaviour import diagnose_behaviour, format_behaviour
     from mrsan.eval.suites import make_suite
     from mrsan.experiment import load_experiment
-    from mrsan.run_info import provenance, write_json
+    from mrsan.commands.stored_paths import stored_path, stored_provenance
+    from mrsan.run_info import write_json
 
     env_cfg = load_experiment(args.config).env
     suite = make_suite(env_cfg, args.episodes, args.suite)
@@ -73,8 +75,8 @@ def run_behaviour(args: argparse.Namespace) -> int:
     if args.out:
         clean = lambda df: [{k: (None if isinstance(v, float) and math.isnan(v) else v)  # noqa: E731
                              for k, v in row.items()} for row in df.to_dict(orient="records")]
-        write_json(args.out, {"method": args.method, "checkpoint": args.checkpoint, "config": suite.name,
+        write_json(args.out, {"method": args.method, "checkpoint": stored_path(args.checkpoint), "config": suite.name,
                               "suite": suite.kind, "summary": summary, "episodes": clean(rec.episodes),
-                              "robots": clean(rec.robots), "provenance": provenance()})
+                              "robots": clean(rec.robots), "provenance": stored_provenance()})
         print(f"wrote {args.out}")
     return 0

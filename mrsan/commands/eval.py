@@ -13,7 +13,8 @@ half-written file over an older one):
   the social score "F_SC (reconstruction)" (``mrsan.eval.metrics``);
 * ``OUT/run.json`` — method, checkpoint, configuration name, requested and resolved env
   config, suite seeds, git commit, command line, wall time, training budget of the
-  checkpoint (if its metadata says).
+  checkpoint (if its metadata says); its paths relative to the repository root when inside
+  the checkout (``mrsan.commands.stored_paths``).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from mrsan.commands.stored_paths import stored_path, strip_checkout
 from mrsan.eval.budget import training_budget, training_seed
 from mrsan.run_info import git_info, write_atomic, write_json
 from mrsan.typed_config import ConfigError, from_mapping
@@ -113,16 +115,20 @@ def run(args: argparse.Namespace) -> int:
     summary["config"] = suite.name
     title = f"{spec.display} on {suite.name} ({kind} suite)"
 
+    budget = training_budget(args.checkpoint, policy)
+    if budget and budget.get("source") != "policy":  # the metadata file it was read from
+        budget["source"] = stored_path(budget["source"])
+    path_args = ("checkpoint", "config", "out")
     run_meta = {
         "method": method,
         "label": spec.display,
         "learned": spec.learned,
         "privileged": spec.privileged,
-        "checkpoint": args.checkpoint,
-        "training_budget": training_budget(args.checkpoint, policy),
+        "checkpoint": stored_path(args.checkpoint),
+        "training_budget": budget,
         "training_seed": training_seed(args.checkpoint),
         "config": suite.name,
-        "config_path": str(args.config),
+        "config_path": stored_path(args.config),
         "experiment": exp.name,
         "suite": {"kind": kind, "index": suite.index, "episodes": len(suite),
                   "first_seed": suite.seeds[0], "last_seed": suite.seeds[-1]},
@@ -130,8 +136,8 @@ def run(args: argparse.Namespace) -> int:
         "resolved_env": dataclasses.asdict(resolved),
         "workers": workers,
         "git": git_info(),
-        "command": shlex.join(sys.argv),
-        "args": {k: v for k, v in vars(args).items() if not k.startswith("_")},
+        "command": strip_checkout(shlex.join(sys.argv)),
+        "args": {k: stored_path(v) if k in path_args else v for k, v in vars(args).items() if not k.startswith("_")},
         "python": platform.python_version(),
         "machine": machine_info(),
         "started_utc": started.isoformat(timespec="seconds"),

@@ -84,7 +84,18 @@ class Entry:
             return self.run["training_seed"]
         from mrsan.eval.budget import training_seed
 
-        return training_seed(self.run.get("checkpoint"))
+        return training_seed(self.checkpoint)
+
+    @property
+    def checkpoint(self) -> str | None:
+        """The evaluated checkpoint as a path to open (``run.json`` stores it relative to the
+        repository root, or absolute in older files), None for a baseline."""
+        stored = self.run.get("checkpoint")
+        if not stored:
+            return None
+        from mrsan.commands.stored_paths import resolve_stored
+
+        return str(resolve_stored(stored))
 
 
 @dataclass
@@ -264,17 +275,17 @@ def budget_text(table: Table, method: str) -> str:
         if e is None:
             continue
         b = e.run.get("training_budget")
-        if not b and e.run.get("checkpoint"):
+        if not b and e.checkpoint:
             from mrsan.eval.budget import training_budget
 
-            b = training_budget(e.run["checkpoint"])
+            b = training_budget(e.checkpoint)
         text = f"{b['env_steps']:.3g} env steps" if b else "unknown"
-        minutes = _training_minutes(e.run.get("checkpoint"))
+        minutes = _training_minutes(e.checkpoint)
         if minutes is not None:
             text += f" in {minutes:.0f} min"
         if b and b.get("best_of_env_steps"):
             text += f" (best validation point of {b['best_of_env_steps']:.3g})"
-        start = _warm_start(e.run.get("checkpoint"))
+        start = _warm_start(e.checkpoint)
         if start:
             text += f", after an actor start from {start}"
         found.append(f"{c}: {text}")

@@ -36,6 +36,7 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
 
+from mrsan.commands.stored_paths import stored_path, stored_provenance
 from mrsan.experiment import Experiment
 from mrsan.marl.callbacks import (BestPolicyKeeper, CheckpointCallback, CurveWriter, EnvStepCallback,
                                   ProgressBarCallback, TrainingState, ValidationCallback)
@@ -334,8 +335,8 @@ def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: Training
                     imitation: dict | None = None) -> dict:
     """Append this segment's provenance (git hash, command line, start) to run.json."""
     info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
-    info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=exp.path)
-    info["segments"].append(dict(provenance(), start_env_steps=state.env_steps))
+    info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=stored_path(exp.path))
+    info["segments"].append(dict(stored_provenance(), start_env_steps=state.env_steps))
     if warm_start is not None:
         info["init_actor_from"] = warm_start
     if imitation is not None:

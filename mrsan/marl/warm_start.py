@@ -14,6 +14,7 @@ from pathlib import Path
 
 import torch
 
+from mrsan.commands.stored_paths import stored_path
 from mrsan.run_info import repository_root
 from mrsan.typed_config import ConfigError
 
@@ -31,7 +32,8 @@ def resolve_source(source: str) -> Path:
 
 
 def init_actor_from(policy, source: str, model_section: dict) -> dict:
-    """Copy the actor of the policy at ``source`` into ``policy``; returns what was copied.
+    """Copy the actor of the policy at ``source`` into ``policy``; returns what was copied (its
+    ``source`` relative to the repository root when inside it: ``mrsan.commands.stored_paths``).
 
     Refused with a one-line ConfigError when the source's model differs in anything but the
     critic (extractor, its kwargs, the policy layers, the action mean) or a tensor's shape differs.
@@ -66,5 +68,5 @@ def init_actor_from(policy, source: str, model_section: dict) -> dict:
         raise ConfigError(f"train.init_actor_from={source!r}: the source has no {missing[0]}")
     with torch.no_grad():
         policy.load_state_dict(copied, strict=False)
-    return {"source": str(path), "tensors": len(copied), "source_env_steps": meta.get("env_steps"),
+    return {"source": stored_path(path), "tensors": len(copied), "source_env_steps": meta.get("env_steps"),
             "source_env": {k: (meta.get("env") or {}).get(k) for k in ("num_robots", "num_humans", "fov_deg")}}

@@ -3,7 +3,8 @@
 A cell's folder ``<sweep>/<cell>/`` holds everything about it, so the sweep's state lives on
 disk and a killed driver loses nothing::
 
-    cell.json         the cell (method, configuration, seed, overrides, budget)
+    cell.json         the cell (method, configuration, seed, overrides, budget; its paths, like every
+                      path these files store, relative to the repository: mrsan.commands.stored_paths)
     experiment.yaml   the resolved experiment file the trainer reads (a curriculum cell's names the
                       policy of its source cell in train.init_actor_from)
     train/            the ``mrsan train`` run folder (checkpoints, curve.csv, final/ and best/policy.zip)
@@ -35,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from mrsan.cli import INTERRUPTED
+from mrsan.commands.stored_paths import resolve_stored, stored_path, strip_checkout
 from mrsan.run_info import write_json
 from mrsan.sweep.grid import Cell, write_cell
 
@@ -103,8 +105,11 @@ def die_with_parent() -> None:
 
 
 def _run(cmd: list[str], log: Path) -> None:
+    """Run ``cmd`` with its output appended to ``log`` (the checkout's prefix then removed from what
+    it wrote, tracebacks included: the log names files relative to the repository)."""
     with open(log, "ab") as out:
-        out.write(f"\n$ {' '.join(cmd)}\n".encode())
+        start = out.tell()
+        out.write(f"\n$ {strip_checkout(' '.join(cmd))}\n".encode())
         out.flush()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env,
@@ -115,9 +120,24 @@ def _run(cmd: list[str], log: Path) -> None:
             proc.terminate()
             proc.wait()
             raise
+        finally:
+            out.flush()
+            _strip_log(log, start)
     if code:
         tail = log.read_text(errors="replace")[-2000:]
         raise CellFailed(f"`{' '.join(cmd[2:])}` exited with {code}:\n{tail}")
+
+
+def _strip_log(log: Path, start: int) -> None:
+    """Remove the checkout's prefix from what was appended to ``log`` after byte ``start``."""
+    with open(log, "r+b") as fh:
+        fh.seek(start)
+        tail = fh.read()
+        clean = strip_checkout(tail.decode("utf-8", "surrogateescape")).encode("utf-8", "surrogateescape")
+        if clean != tail:
+            fh.seek(start)
+            fh.write(clean)
+            fh.truncate()
 
 
 def source_policy(cell: Cell, folder: Path) -> Path | None:
@@ -137,8 +157,24 @@ def _with_start(cell: Cell, folder: Path) -> Cell:
     start = source_policy(cell, folder)
     if start is None:
         return cell
-    train = {**cell.overrides.get("train", {}), "init_actor_from": str(start.resolve())}
+    spelling = _start_spelling(stored_path(start.resolve()), folder)
+    train = {**cell.overrides.get("train", {}), "init_actor_from": spelling}
     return replace(cell, overrides={**cell.overrides, "train": train})
+
+
+def _start_spelling(start: str, folder: Path) -> str:
+    """``start`` (the stored path of a curriculum cell's source policy), or the spelling the cell's
+    unfinished training run already has for the same policy (an absolute path, written before
+    paths were stored relative to the repository): ``mrsan train`` resumes a run only with the
+    very settings it started with."""
+    import yaml
+
+    try:
+        saved = (yaml.safe_load((folder / "train" / "config.yaml").read_text()) or {})["train"]["init_actor_from"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return start
+    same = isinstance(saved, str) and resolve_stored(saved).resolve() == resolve_stored(start).resolve()
+    return saved if same else start
 
 
 def _flat(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -192,7 +228,7 @@ def prepare(cell: Cell, folder: Path) -> None:
     cell = _with_start(cell, folder)
     write_json(folder / CELL_FILE, {"name": cell.name, "method": cell.method, "config": cell.config,
                                     "seed": cell.seed, "variant": cell.variant, "group": cell.group,
-                                    "experiment": str(cell.experiment), "overrides": cell.overrides,
+                                    "experiment": stored_path(cell.experiment), "overrides": cell.overrides,
                                     "env_steps": cell.env_steps, "eval_episodes": cell.eval_episodes,
                                     "policy": cell.policy, "init_from": cell.init_from})
     write_cell(cell, folder)
@@ -234,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.folder)
     saved = json.loads((out / CELL_FILE).read_text())
     cell = Cell(**{k: saved[k] for k in ("name", "method", "config", "seed", "variant", "overrides", "env_steps",
-                                         "eval_episodes")}, experiment=Path(saved["experiment"]),
+                                         "eval_episodes")}, experiment=resolve_stored(saved["experiment"]),
                 policy=saved.get("policy", "final"),  # cells written before `policy` existed: final
                 init_from=saved.get("init_from"))
     (out / LOCK_FILE).write_text(f"{os.getpid()} {socket.gethostname()}\n")
@@ -337,7 +373,7 @@ def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
         dst = ship / f"{stem}_{cell.config}{suffix}.zip"
         shutil.copy2(src, dst)
         shutil.copy2(src.with_suffix(".json"), dst.with_suffix(".json"))
-    return str(dst)
+    return stored_path(dst)
 
 
 def pop_ready(pending: list[Cell], root: Path, running: set[str]) -> Cell | None:

@@ -15,7 +15,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from mrsan.run_info import provenance, write_json
+from mrsan.commands.stored_paths import stored_path, stored_provenance
+from mrsan.run_info import write_json
 from mrsan.typed_config import ConfigError
 from mrsan.sweep.cell import env_steps_done, holder, is_done, prepare, set_aside, stale_keys
 from mrsan.sweep.grid import Cell, expand, load_grid, narrow, ship_dir
@@ -133,8 +134,8 @@ def run_sweep(grid_path: str | Path, *, out: str | Path | None = None, backend: 
     known = _known_cells(root)
     known.update({c.name: {k: v for k, v in asdict(c).items() if k != "experiment"} | {"group": c.group}
                   for c in cells})
-    write_json(root / SWEEP_FILE, {"grid": str(grid_path), "name": grid.name, "cells": known,
-                                   "provenance": provenance()})
+    write_json(root / SWEEP_FILE, {"grid": stored_path(grid_path), "name": grid.name, "cells": known,
+                                   "provenance": stored_provenance()})
     busy = {c.name: h for c in cells if c.name not in done and (h := holder(root / c.name))}
     for name, who in busy.items():
         print(f"{name}: being run by {who}; left to it", flush=True)

@@ -9,6 +9,6 @@ model:
   centralized_critic: false
 train:
   env_steps: 10000000
-  init_actor_from: /work/main/results/runs/table1/samarl-ppo_fov360_h5_r1_s1/train/best
+  init_actor_from: results/runs/table1/samarl-ppo_fov360_h5_r1_s1/train/best
 ppo:
   critic_warmup_env_steps: 50000

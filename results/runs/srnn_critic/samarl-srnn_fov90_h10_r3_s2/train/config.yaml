@@ -77,5 +77,5 @@ train:
   normalize_reward: true
   progress_bar: true
   compile: false
-  init_actor_from: /work/main/results/runs/srnn_critic/samarl-srnn_fov360_h5_r1_s2/train/best
+  init_actor_from: results/runs/srnn_critic/samarl-srnn_fov360_h5_r1_s2/train/best
   keep_best: true

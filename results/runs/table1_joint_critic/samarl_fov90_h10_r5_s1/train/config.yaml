@@ -76,5 +76,5 @@ train:
   normalize_reward: true
   progress_bar: true
   compile: false
-  init_actor_from: /work/main/results/runs/table1/samarl_fov90_h10_r3_s1/train/best
+  init_actor_from: results/runs/table1/samarl_fov90_h10_r3_s1/train/best
   keep_best: true
