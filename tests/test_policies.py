@@ -53,7 +53,7 @@ class DummyRobotEnv(gym.Env):
         return self._obs(), reward, False, self._t >= self._len, {}
 
 
-def _model(actor_cls, centralized=True, n_steps=64, **ppo_kwargs):
+def _model(actor_cls, centralized=True, n_steps=64, critic_local=None, **ppo_kwargs):
     env = DummyVecEnv([lambda: DummyRobotEnv(0)])
     policy_kwargs = dict(
         features_extractor_class=actor_cls,
@@ -63,6 +63,9 @@ def _model(actor_cls, centralized=True, n_steps=64, **ppo_kwargs):
     )
     if centralized:
         policy_kwargs["critic_extractor_kwargs"] = dict(net_arch=(64, 48))
+        if critic_local is not None:  # the critic's own extractor over the robot's view (Table I's SAMARL)
+            policy_kwargs["critic_extractor_kwargs"].update(local_extractor=critic_local,
+                                                            local_extractor_kwargs=SMALL[STTransformer])
     kw = dict(n_steps=n_steps, batch_size=n_steps, n_epochs=1, seed=0, device="cpu")
     kw.update(ppo_kwargs)
     return PPO(MAPPOPolicy, env, policy_kwargs=policy_kwargs, **kw)
@@ -342,14 +345,15 @@ def test_a_failing_compile_falls_back_once_and_real_errors_propagate(capsys):
         _FallbackOnFailure(plain, broken)(torch.ones(4, 5))
 
 
-@pytest.mark.parametrize("actor_cls, centralized, compiled", [
-    (STTransformer, True, ["STTransformer"]), (STTransformer, False, ["STTransformer", "STTransformer"]),
-    (SRNN, True, []), (MLPExtractor, True, [])])
-def test_compile_chooses_the_extractors_that_gain(actor_cls, centralized, compiled):
-    """``train.compile`` compiles only classes with ``compile_pays`` (torch.compile is lazy:
-    nothing is compiled here)."""
+@pytest.mark.parametrize("actor_cls, centralized, critic_local, compiled", [
+    (STTransformer, True, None, ["STTransformer"]), (STTransformer, False, None, ["STTransformer", "STTransformer"]),
+    (STTransformer, True, "st_transformer", ["STTransformer", "GlobalMLPExtractor"]),
+    (SRNN, True, None, []), (MLPExtractor, True, None, [])])
+def test_compile_chooses_the_extractors_that_gain(actor_cls, centralized, critic_local, compiled):
+    """``train.compile`` compiles only extractors with a ``compile_pays`` class in them (torch.compile
+    is lazy: nothing is compiled here); a critic with its own ST-transformer is compiled whole."""
     from mrsan.marl.compiled import compile_extractors
 
-    policy = _model(actor_cls, centralized=centralized).policy
+    policy = _model(actor_cls, centralized=centralized, critic_local=critic_local).policy
     assert compile_extractors(policy) == compiled
     assert len(policy.__dict__.get("_training_extractors") or {}) == len(compiled)

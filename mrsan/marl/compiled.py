@@ -31,9 +31,12 @@ from torch import nn
 
 
 def compile_pays(extractor: nn.Module) -> bool:
-    """Whether an extractor is worth compiling: its class says so with ``compile_pays = True``
-    (measured with ``mrsan bench train``; see the README's "Benchmarks")."""
-    return bool(getattr(type(extractor), "compile_pays", False))
+    """Whether an extractor is worth compiling: its class, or the class of a module inside it,
+    says so with ``compile_pays = True`` (measured with ``mrsan bench train``; docs/benchmarks.md).
+    The inner case is the centralized critic that reads the robot's own view through an
+    ST-transformer of its own (``critic_kwargs: {local_extractor: st_transformer}``, Table I's
+    SAMARL): it is compiled whole."""
+    return any(bool(getattr(type(m), "compile_pays", False)) for m in extractor.modules())
 
 
 def compile_extractors(policy, threads: int = 1) -> list[str]:

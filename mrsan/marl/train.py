@@ -292,7 +292,7 @@ def _keep_demonstrations(run: _Run, model: MAPPO, data: dict | None, seed: int) 
     else:
         run.ckpt.mkdir(parents=True, exist_ok=True)
         tmp = run.ckpt / ".demonstrations.tmp.npz"
-        np.savez(tmp, actions=data["actions"], **{f"obs_{k}": v for k, v in data["obs"].items()})
+        np.savez_compressed(tmp, actions=data["actions"], **{f"obs_{k}": v for k, v in data["obs"].items()})
         tmp.replace(run.demonstrations)
     model.set_demonstrations(data, seed=seed)
 
