@@ -99,3 +99,22 @@ def test_target_kl_must_be_positive():
     with pytest.raises(ConfigError, match="target_kl=0.0 must be > 0"):
         ppo_config({"target_kl": 0.0})
     assert ppo_config({"target_kl": 0.01}).target_kl == 0.01 and PPOConfig().target_kl is None
+
+
+def test_a_critic_warmup_leaves_the_actor_out_of_adam_so_its_first_steps_are_a_fresh_adams():
+    """With zero gradients instead, Adam's step count would run on during the warm-up with its
+    moments at 0, and its bias correction would make the actor's first steps ~5x too large."""
+    model = _model(MAPPO, active_masks=True, critic_warmup_updates=2, num_robots=2, num_humans=3)
+    actor = model.policy.actor_parameters()
+    actor_ids = {id(p) for p in actor}
+    before = [p.detach().clone() for p in actor]
+    model.learn(2 * model.n_steps * model.env.num_envs)  # the two warm-up updates
+    state = model.policy.optimizer.state
+    assert all(p not in state for p in actor)  # the optimizer never touched the actor
+    assert all(torch.equal(a, p) for a, p in zip(before, actor))
+    critic = [p for p in model.policy.parameters() if id(p) not in actor_ids]
+    assert any(p in state for p in critic)
+    model.learn(model.n_steps * model.env.num_envs, reset_num_timesteps=False)  # the first actor update
+    steps = {int(state[p]["step"]) for p in actor if p in state}
+    n_batches = model.n_epochs * int(np.ceil(model.n_steps * model.env.num_envs / model.batch_size))
+    assert steps == {n_batches}  # counted from the first actor update: bias correction as for a fresh Adam

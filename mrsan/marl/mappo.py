@@ -17,6 +17,11 @@ rollout buffer). Two options make it differ from SB3's:
 * ``critic_warmup_updates``: for the first K updates only the value loss is minimised and
   the actor is left as it is (a run whose actor starts from another policy,
   ``train.init_actor_from``, would otherwise be steered by a critic that knows nothing yet).
+  The actor's parameters are left out of those optimizer steps altogether (no gradient, so
+  Adam keeps no state for them): zero gradients would advance Adam's step count with its
+  moments at 0, and its bias correction would then make the actor's first steps after the
+  warm-up about 5x larger than a fresh Adam's (issue 27: the first actor update of every
+  warm-started run, approximate KL 0.50, wrecked a cloned actor).
 
 * ``bc_coef``: a behaviour-cloning term, ``bc_coef`` × the squared error of the actor's mean
   against a demonstrator's actions on a mini-batch of demonstrations (``set_demonstrations``,
@@ -133,6 +138,7 @@ class MAPPO(PPO):
         self._update_learning_rate(policy.optimizer)
         clip_range = self.clip_range(self._current_progress_remaining)
         actor_weight = 0.0 if self.critic_warming_up() else 1.0  # 0: the actor gets no gradient
+        actor_params_all = policy.actor_parameters() if actor_weight == 0 else []
         if self.separate_grad_clip:  # MAPPOPolicy: actor and critic share no parameter
             actor_params, critic_params = policy.actor_parameters(), policy.critic_parameters()
 
@@ -181,6 +187,12 @@ class MAPPO(PPO):
                                            f"{float(entropy_loss):.3g}); lower ppo.learning_rate or check the reward")
                 policy.optimizer.zero_grad()
                 loss.backward()
+                if actor_weight == 0:
+                    # the actor sits out of the optimizer step, so that Adam keeps no state for it: with
+                    # zero gradients instead, its step count would run on while its moment estimates stay
+                    # 0, and the bias correction would then make the first actor updates ~5x too large
+                    for p in actor_params_all:
+                        p.grad = None
                 if self.separate_grad_clip:
                     th.nn.utils.clip_grad_norm_(actor_params, self.max_grad_norm)
                     th.nn.utils.clip_grad_norm_(critic_params, self.max_grad_norm)
