@@ -41,7 +41,8 @@ def test_eval_table_plot_end_to_end(tmp_path, capsys):
     stem = tmp_path / "t" / "table1"
     assert cli.main(["table", str(out), str(out2), "--out", str(stem)]) == 0
     md = (tmp_path / "t" / "table1.md").read_text()
-    assert "not trained yet" in md and "Configurations outside Table I" in md
+    # a custom configuration is its own column, named by its name:, with the rows it has
+    assert "| Method | SR tiny | F_SC tiny |" in md and "not trained yet" not in md
     # figure + gif of one case under two methods
     fig = tmp_path / "fig.png"
     assert cli.main(["plot", "trajectories", "--case", "test:1", "--config", str(cfg),

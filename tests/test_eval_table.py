@@ -32,7 +32,7 @@ def test_missing_methods_say_not_trained_yet(tmp_path):
                       budget={"env_steps": 10_000_000}, checkpoint=str(tmp_path / "ck.zip"))]
     (tmp_path / "ck.zip").write_bytes(b"")  # the policy; its metadata records the training wall time
     (tmp_path / "ck.json").write_text(json.dumps({"wall_s": 5400.0}))
-    t = build_table(dirs)
+    t = build_table(dirs, paper_grid=True)  # the paper's full grid (`mrsan table1`, `mrsan table --paper-grid`)
     md = table_markdown(t)
     # ours beside the paper's
     assert "| ORCA | 3.2 / 25 | not evaluated yet / 21 | not evaluated yet / 23 | -40.5 / 13 |" in md
@@ -54,6 +54,68 @@ def test_missing_methods_say_not_trained_yet(tmp_path):
     assert "\\textit{not trained yet} (55)" in tex and "3.2 (25)" in tex
     paths = write_table(t, tmp_path / "out" / "table1")
     assert [p.name for p in paths] == ["table1.md", "table1.csv", "table1.tex"]
+
+
+def test_default_columns_are_the_evaluated_ones_with_the_papers_rows(tmp_path):
+    dirs = [fake_eval(tmp_path / "a", "orca", "fov90_h10_r3", 0.032, -40.5),
+            fake_eval(tmp_path / "c", "samarl", "fov360_h10_r5", 0.90, 80.0, learned=True, seed=0)]
+    t = build_table(dirs)
+    assert t.main_configs() == ["fov90_h10_r3", "fov360_h10_r5"]  # 90° 10&5 was not evaluated: no column
+    md = table_markdown(t)
+    assert md.splitlines()[2] == ("| Method | SR 90° 10&3 | SR 360° 10&5 | F_SC 90° 10&3 | F_SC 360° 10&5 |")
+    assert "| ORCA | 3.2 / 25 | not evaluated yet / 23 | -40.5 / 13 | not evaluated yet / 10 |" in md
+    assert "| SAMARL-PPO | not trained yet / 72 | not trained yet / 72 |" in md  # the paper's rows stay
+    rows = list(csv.DictReader(io.StringIO(table_csv(t))))
+    assert {r["config"] for r in rows} == {"fov90_h10_r3", "fov360_h10_r5"} and len(rows) == 14
+    assert "\\begin{tabular}{cccccc}" in table_latex(t)  # two columns per metric, not three
+
+
+def _custom_eval(folder, method, name, num_humans, sr, suite="custom-aaaa0001", experiment=True):
+    folder = fake_eval(folder, method, suite, sr, 10.0)
+    run = json.loads((folder / "run.json").read_text())
+    run["env"] = {"fov_deg": 90.0, "num_humans": num_humans, "num_robots": 2}
+    if experiment:
+        run["experiment"] = name
+    (folder / "run.json").write_text(json.dumps(run))
+    return folder
+
+
+def test_custom_configurations_are_columns_named_by_their_name(tmp_path):
+    a = _custom_eval(tmp_path / "a", "orca", "my_crowd", 4, 0.5)
+    b = _custom_eval(tmp_path / "b", "orca-full", "my_crowd", 4, 0.7)
+    t = build_table([a, b])
+    assert t.main_configs() == ["my_crowd"] and t.main_methods() == ["orca", "orca-full"] and not t.warnings
+    md = table_markdown(t)
+    assert md.splitlines()[2] == "| Method | SR my_crowd | F_SC my_crowd |"
+    assert "| ORCA | 50.0 / — | 10.0 / — |" in md and "not trained yet" not in md and "not evaluated" not in md
+    assert "my_crowd: custom-aaaa0001 (90° FOV, 4 humans, 2 robots)" in md
+    assert "| ORCA | my_crowd | — | 500 |" in md  # raw metrics under the same name
+    rows = list(csv.DictReader(io.StringIO(table_csv(t))))
+    assert [(r["method"], r["config"], r["status"]) for r in rows] == [("orca", "my_crowd", "evaluated"),
+                                                                      ("orca-full", "my_crowd", "evaluated")]
+    tex = table_latex(t)
+    assert "\\begin{tabular}{cccc}" in tex and "& my\\_crowd & & my\\_crowd \\\\" in tex
+    # no name recorded: the hash label
+    c = _custom_eval(tmp_path / "c", "orca", "", 4, 0.5, suite="custom-cccc0003", experiment=False)
+    assert build_table([c]).main_configs() == ["custom-cccc0003"]
+
+
+def test_two_configurations_of_one_name_never_merge(tmp_path):
+    a = _custom_eval(tmp_path / "a", "orca", "my_crowd", 4, 0.5, suite="custom-aaaa0001")
+    b = _custom_eval(tmp_path / "b", "orca", "my_crowd", 3, 0.9, suite="custom-bbbb0002")
+    c = _custom_eval(tmp_path / "c", "orca", "fov90_h10_r3", 6, 0.1, suite="custom-cccc0003")  # a Table I name
+    t = build_table([a, b, c])
+    assert t.main_configs() == ["fov90_h10_r3 (custom-cccc0003)", "my_crowd (custom-aaaa0001)",
+                                "my_crowd (custom-bbbb0002)"]
+    assert [e.folder for e in t.seeds("orca", "my_crowd (custom-bbbb0002)")] == [str(b)]
+    assert t.warnings == ["configuration custom-cccc0003 is named 'fov90_h10_r3', the name of another "
+                          "configuration: column 'fov90_h10_r3 (custom-cccc0003)'",
+                          "2 different configurations are named 'my_crowd': columns 'my_crowd (custom-aaaa0001)', "
+                          "'my_crowd (custom-bbbb0002)'"]
+    # one scenario evaluated from files of two names: one column (the same test cases), both names
+    d = _custom_eval(tmp_path / "d", "orca-full", "crowd_b", 4, 0.6, suite="custom-aaaa0001")
+    t = build_table([a, d])
+    assert t.main_configs() == ["crowd_b = my_crowd"] and len(t.entries) == 2 and not t.warnings
 
 
 # The paper's Table I (samarl.tex), written out independently of mrsan/eval/table.py:

@@ -8,7 +8,9 @@
 
 * ``mrsan plot curves RUN_DIR... --out curves.png``: validation success rate and return
   against env steps (paper Fig. 3), mean ± 95 % CI across seeds. A sweep folder gives one
-  row per configuration with one band per method (its finished cells only).
+  row per configuration with one band per method (its finished cells only); so do sweep cell
+  folders (``cell.json`` beside ``train/``, or the ``train/`` itself) named one by one: the
+  seeds of a method × configuration are one band without ``LABEL=DIR``.
 
 Adding a kind: write ``_add_<kind>(sub)`` that creates its parser with
 ``set_defaults(_plot=<function taking args>)`` and call it in :func:`add_arguments`.
@@ -17,6 +19,8 @@ Adding a kind: write ``_add_<kind>(sub)`` that creates its parser with
 from __future__ import annotations
 
 import argparse
+import json
+from dataclasses import dataclass
 from pathlib import Path
 
 from mrsan.env.config import TABLE1_SETTINGS
@@ -84,25 +88,87 @@ def _add_trajectories(sub) -> None:
     p.set_defaults(_plot=_trajectories)
 
 
+def sweep_cell(path: Path) -> tuple[dict, Path] | None:
+    """(cell.json, its training run folder) for a sweep cell folder (``cell.json`` beside
+    ``train/``) or a cell's ``train/`` folder; None for anything else."""
+    from mrsan.sweep.cell import CELL_FILE
+
+    for cell_dir, train in ((path, path / "train"), (path.parent, path)):
+        if train.name == "train" and train.is_dir() and (cell_dir / CELL_FILE).is_file():
+            try:
+                return json.loads((cell_dir / CELL_FILE).read_text()), train
+            except ValueError:
+                raise ValueError(f"{cell_dir / CELL_FILE} is not readable JSON") from None
+    return None
+
+
+def _has_curve(train: Path) -> bool:
+    curve = train / "curve.csv"
+    return curve.is_file() and len(curve.read_text().splitlines()) > 1
+
+
+@dataclass(frozen=True)
+class _Curve:
+    """One training run named on the command line (or found in a sweep folder)."""
+
+    given: str  # as load_run reads it: DIR or LABEL=DIR
+    folder: Path  # the run folder (a cell's train/)
+    config: str | None = None  # a sweep cell's configuration; None for any other run
+    group: str | None = None  # a sweep cell's group (method and variant)
+    label: str | None = None  # LABEL of LABEL=DIR
+
+    def item(self, by_config: bool) -> str:
+        if self.config is None:
+            return self.given
+        group = self.label or (self.group if by_config else f"{self.group} on {self.config}")
+        return f"{group}={self.folder}"
+
+
 def curve_rows(dirs: list[str]) -> list[str] | dict[str, list[str]]:
-    """Run folders as given, or — when a sweep folder is among them — one row per configuration,
-    each finished sweep cell's training run in the group of its method (and variant). A cell
-    still training is left out: averaged with finished seeds it would cut their band short."""
+    """What :func:`~mrsan.eval.curves.curves_figure` draws for ``mrsan plot curves DIR...``.
+
+    A sweep cell — its folder (``cell.json`` beside ``train/``) or its ``train/`` — is its
+    training run in the group of its method (and variant) on its configuration, so the seeds
+    of one cell are one band without labels: "samarl on fov90_h10_r3" (``LABEL=CELL`` names the
+    group instead). Other run folders are passed on as given (grouped by experiment name, or by
+    ``LABEL=DIR``), all in one row. When a sweep folder is among the DIRs, there is one row per
+    configuration, each with one band per method over the seeds of its finished cells (a
+    cell still training is left out: averaged with finished seeds it would cut their band
+    short); cells named on their own join their configuration's row, other runs the row
+    "other runs". A run named twice (a cell on its own and in its sweep) counts once."""
+    from mrsan.eval.curves import split_label
     from mrsan.sweep.run import is_sweep, sweep_cells
 
-    if not any(is_sweep(d) for d in dirs):
-        return dirs
-    rows: dict[str, list[str]] = {}
+    curves: list[_Curve] = []
+    by_config = False
     for d in dirs:
-        if not is_sweep(d):
-            rows.setdefault("other runs", []).append(d)
+        label, path = split_label(d)
+        if is_sweep(path):
+            if label is not None:
+                raise ValueError(f"{d}: a sweep folder takes no LABEL= (its cells group by method); "
+                                 "label a cell folder instead")
+            by_config = True
+            for c in sweep_cells(path):
+                train = Path(c["folder"]) / "train"
+                if c["done"] and _has_curve(train):
+                    curves.append(_Curve(str(train), train, c["config"], c["group"]))
             continue
-        for c in sweep_cells(d):
-            if not c["done"]:
-                continue
-            train = Path(c["folder"]) / "train"
-            if (train / "curve.csv").is_file() and len((train / "curve.csv").read_text().splitlines()) > 1:
-                rows.setdefault(c["config"], []).append(f"{c['group']}={train}")
+        cell = sweep_cell(path)
+        if cell is None:
+            curves.append(_Curve(d, path, label=label))
+            continue
+        info, train = cell
+        curves.append(_Curve(d, train, str(info.get("config") or train.parent.name),
+                             str(info.get("group") or info.get("method") or train.parent.name), label))
+    rows: dict[str, list[str]] = {}
+    seen: set[Path] = set()
+    for c in curves:
+        if c.folder.resolve() in seen:
+            continue
+        seen.add(c.folder.resolve())
+        rows.setdefault((c.config or "other runs") if by_config else "", []).append(c.item(by_config))
+    if not by_config:
+        return rows.get("", [])
     if not rows:
         raise ValueError(f"no training curve yet in {', '.join(dirs)}")
     order = list(TABLE1_SETTINGS)  # Table I's column order first, then any other config
@@ -118,9 +184,11 @@ def _curves(args: argparse.Namespace) -> int:
 
 def _add_curves(sub) -> None:
     p = sub.add_parser("curves", help="learning curves of training runs (paper Fig. 3)")
-    p.add_argument("runs", nargs="+", help="training run folders (same experiment name = seeds; "
-                   "LABEL=DIR puts a run into the group LABEL), or `mrsan sweep` folders (one row per "
-                   "configuration, one group per method)")
+    p.add_argument("runs", nargs="+", metavar="DIR",
+                   help="training run folders (same experiment name = seeds; LABEL=DIR puts a run into "
+                   "the group LABEL), `mrsan sweep` folders, or sweep cell folders (a cell's own folder "
+                   "or its train/): sweep cells give one row per configuration and one band per method "
+                   "over its seeds, without labels")
     p.add_argument("--out", required=True, help="figure path (.png, .pdf, ...)")
     p.set_defaults(_plot=_curves)
 

@@ -30,12 +30,17 @@ class Run:
     curve: pd.DataFrame
 
 
+def split_label(item: str | Path) -> tuple[str | None, Path]:
+    """``LABEL=DIR`` -> (LABEL, DIR); a plain DIR (even one whose name holds "=") -> (None, DIR)."""
+    if isinstance(item, str) and "=" in item and not Path(item).exists():
+        label, path = item.rsplit("=", 1)  # a label may hold "=" (a sweep variant), a path not
+        return label, Path(path)
+    return None, Path(item)
+
+
 def load_run(path: str | Path) -> Run:
     """A run folder; ``LABEL=DIR`` names its group ``LABEL`` (default: the run's name)."""
-    label = None
-    if isinstance(path, str) and "=" in path and not Path(path).exists():
-        label, path = path.rsplit("=", 1)  # a label may hold "=" (a sweep variant), a path not
-    path = Path(path)
+    label, path = split_label(path)
     curve_file = path / "curve.csv"
     if not curve_file.is_file():
         raise FileNotFoundError(f"{path} has no curve.csv; is it a training run folder?")

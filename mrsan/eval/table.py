@@ -16,6 +16,18 @@ of seeds; the raw metrics keep one row per seed with its CI over test cases.
 Where two of the paper's methods both have several seeds in a column, the Markdown table
 also says whether the paper's ordering holds there: the difference of their means with its
 95 % CI over seeds (:func:`ordering_rows`, :func:`mrsan.eval.stats.mean_diff_ci`).
+
+Columns. The main table has a column for each of the paper's configurations that was
+evaluated (in the paper's order), then one for each other configuration that was: a custom
+scenario (suite ``custom-<hash>``) is named by its experiment name (the config's ``name:``,
+or its file's stem where it has none; the hash label only where ``run.json`` records no
+name). Two different scenarios of one name get ``NAME (custom-<hash>)`` each and a warning,
+never one merged column; one scenario evaluated from files of different names is one column
+(the same test cases), named ``A = B``. The paper's methods are rows, "not trained yet" where
+missing, whenever one of the paper's columns is in the table; a table of custom columns only
+has the rows that were evaluated. ``paper_grid=True`` draws the paper's full grid instead
+(its three columns and every method; other configurations in the raw metrics only), as does
+a table without any evaluation.
 """
 
 from __future__ import annotations
@@ -87,6 +99,12 @@ class Entry:
         return training_seed(self.checkpoint)
 
     @property
+    def suite(self) -> str:
+        """The test suite it was evaluated on (``run.json``'s ``config``: a Table I
+        configuration or ``custom-<hash>``), whatever column it sits in."""
+        return str(self.run.get("config", self.config))
+
+    @property
     def checkpoint(self) -> str | None:
         """The evaluated checkpoint as a path to open (``run.json`` stores it relative to the
         repository root, or absolute in older files), None for a baseline."""
@@ -105,18 +123,29 @@ class Table:
     methods: list[str] = field(default_factory=list)
     configs: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
-    #: False: the paper's layout (its five methods and three columns, "not trained yet" where
-    #: missing); True: only the rows and columns that have evaluations (a sweep's table)
+    #: True: only the rows and columns that have evaluations (a sweep's table)
     only_present: bool = False
+    #: True: the paper's full grid (its three columns and every method, "not trained yet"
+    #: where missing); False (with ``only_present`` False): the evaluated columns, the paper's
+    #: rows where one of its columns is among them (module docstring)
+    paper_grid: bool = False
+    #: custom column -> {"suite": custom-<hash>, "names": [...], "env": {...}} (its footnote)
+    custom: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def evaluated(self, config: str) -> bool:
+        return any(self.seeds(m, config) for m in self.methods)
 
     def main_configs(self) -> list[str]:
-        if not self.only_present:
+        if self.only_present:
+            return [c for c in self.configs if self.evaluated(c)]
+        if self.paper_grid or not self.entries:
             return list(PAPER_CONFIGS)
-        return [c for c in self.configs if any(self.seeds(m, c) for m in self.methods)]
+        return ([c for c in PAPER_CONFIGS if self.evaluated(c)]
+                + [c for c in self.configs if c not in PAPER_CONFIGS and self.evaluated(c)])
 
     def main_methods(self) -> list[str]:
         cols = self.main_configs()
-        if not self.only_present:
+        if not self.only_present and any(c in PAPER_CONFIGS for c in cols):
             return [m for m in self.methods if m in TABLE_METHODS or any(self.get(m, c) for c in cols)]
         return [m for m in self.methods if any(self.seeds(m, c) for c in cols)]
 
@@ -141,13 +170,62 @@ def load_entry(folder: str | Path, method: str | None = None, config: str | None
     return Entry(str(method or run["method"]), str(config or run["config"]), str(folder), run, summary)
 
 
+def _scenario_text(env: dict[str, Any]) -> str:
+    """'90° FOV, 6 humans, 2 robots' from a ``run.json``'s ``env``."""
+    fov, humans, robots = env.get("fov_deg"), env.get("num_humans"), env.get("num_robots")
+    parts = [f"{fov:g}° FOV" if isinstance(fov, (int, float)) else None,
+             f"{humans} humans" if humans is not None else None, f"{robots} robots" if robots is not None else None]
+    return ", ".join(p for p in parts if p)
+
+
+def name_custom_columns(entries: list[Entry]) -> tuple[dict[str, str], dict[str, dict[str, Any]], list[str]]:
+    """Column names of the custom suites among ``entries`` (suite -> column), each column's
+    footnote data, and warnings. A suite is named by the experiment names ``run.json`` records
+    for it (joined with " = " where files of different names share the scenario), else its
+    ``custom-<hash>`` label; a name that two suites share, or that names a Table I
+    configuration or another column, becomes ``NAME (custom-<hash>)`` for each of them."""
+    names: dict[str, list[str]] = {}
+    envs: dict[str, dict[str, Any]] = {}
+    for e in entries:
+        if e.suite in TABLE1_SETTINGS:
+            continue
+        found = names.setdefault(e.suite, [])
+        exp = e.run.get("experiment")
+        if exp and str(exp) not in found:
+            found.append(str(exp))
+        envs.setdefault(e.suite, e.run.get("env") or {})
+    owners: dict[str, set[str]] = {}  # every name -> the suites it names
+    for s, found in names.items():
+        for n in found:
+            owners.setdefault(n, set()).add(s)
+    column, warnings = {}, []
+    for s, found in names.items():
+        label = " = ".join(sorted(found)) if found else s
+        shared = [n for n in found if len(owners[n]) > 1 or n in TABLE1_SETTINGS or (n in names and n != s)]
+        column[s] = f"{label} ({s})" if shared else label
+    for n, suites in sorted(owners.items()):
+        if len(suites) > 1:
+            warnings.append(f"{len(suites)} different configurations are named {n!r}: columns "
+                            + ", ".join(repr(column[s]) for s in sorted(suites)))
+        elif n in TABLE1_SETTINGS or (n in names and n not in suites):
+            warnings.append(f"configuration {next(iter(suites))} is named {n!r}, the name of another "
+                            f"configuration: column {column[next(iter(suites))]!r}")
+    custom = {column[s]: {"suite": s, "names": names[s], "env": envs[s]} for s in names}
+    return column, custom, warnings
+
+
 def build_table(folders: list[str | Path], labels: dict[str, tuple[str, str]] | None = None,
-                only_present: bool = False) -> Table:
+                only_present: bool = False, paper_grid: bool = False) -> Table:
     """Table from evaluation folders; ``labels`` maps a folder to its (row, column) (default: its
-    method and configuration)."""
-    t = Table(only_present=only_present)
-    for f in folders:
-        e = load_entry(f, *(labels or {}).get(str(f), (None, None)))
+    method, and its configuration: a Table I one by its name, a custom one by
+    :func:`name_custom_columns`)."""
+    t = Table(only_present=only_present, paper_grid=paper_grid)
+    loaded = [(f, load_entry(f, *(labels or {}).get(str(f), (None, None)))) for f in folders]
+    named = [e for f, e in loaded if str(f) not in (labels or {})]
+    column, t.custom, t.warnings = name_custom_columns(named)
+    for f, e in loaded:
+        if str(f) not in (labels or {}):
+            e.config = column.get(e.suite, e.config)
         seeds = t.entries.setdefault((e.method, e.config), [])
         same = [old for old in seeds if old.seed == e.seed]
         for old in same:  # the same seed twice (or two of unknown seed): the later folder wins
@@ -308,9 +386,16 @@ def footnotes(table: Table) -> list[str]:
         if _learned(m):
             notes.append(f"Training budget, {_label(m).rstrip('†')} (env steps to the evaluated policy and the "
                          f"wall time of one CPU core they took): {budget_text(table, m)}.")
-    extra = [c for c in table.configs if c not in PAPER_CONFIGS]
-    if extra and not table.only_present:
+    main = table.main_configs()
+    extra = [c for c in table.configs if c not in main and table.evaluated(c)]  # the paper grid's
+    if extra:
         notes.append("Configurations outside Table I (raw metrics only): " + ", ".join(extra) + ".")
+    custom = [c for c in main if c in table.custom]
+    if custom:
+        notes.append("Custom configurations, each column named by its config's `name:` (test suite: scenario): "
+                     + "; ".join(f"{c}: {table.custom[c]['suite']}"
+                                 + (f" ({s})" if (s := _scenario_text(table.custom[c]['env'])) else "")
+                                 for c in custom) + ".")
     return notes
 
 
@@ -421,6 +506,7 @@ CSV_FIELDS = ["method", "label", "config", "status", "training_seed", "episodes"
 
 def table_csv(table: Table) -> str:
     fields = list(CSV_FIELDS)
+    main_cols, main_rows = table.main_configs(), table.main_methods()
     for k in RAW_METRICS[1:]:
         fields += [k, f"{k}_ci_low", f"{k}_ci_high"]
     buf = io.StringIO()
@@ -429,7 +515,8 @@ def table_csv(table: Table) -> str:
     for m in table.methods:
         for c in table.configs:
             seeds = table.seeds(m, c)
-            if not seeds and (table.only_present or m not in TABLE_METHODS or c not in PAPER_CONFIGS):
+            if not seeds and (table.only_present or m not in TABLE_METHODS or m not in main_rows
+                              or c not in main_cols):
                 continue
             base: dict[str, Any] = {"method": m, "label": _label(m), "config": c,
                                     "paper_success_rate": paper_value(m, c, "success_rate"),
