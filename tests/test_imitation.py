@@ -163,7 +163,7 @@ def test_the_bc_term_pulls_the_actor_to_its_demonstrations_and_is_not_saved(tmp_
     venv.close()
 
 
-def test_a_bc_run_keeps_its_demonstrations_to_resume(tmp_path):
+def test_a_bc_run_keeps_its_demonstrations_to_resume_or_makes_them_again(tmp_path):
     from mrsan.marl.train import train
 
     exp = load_experiment(_write(tmp_path, _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=2,
@@ -175,6 +175,16 @@ def test_a_bc_run_keeps_its_demonstrations_to_resume(tmp_path):
         assert n == json.loads((out / "run.json").read_text())["imitation"]["samples"]
         assert f["obs_humans"].shape[0] == n
     train(exp, tmp_path / "run", env_steps=32)  # resumes with the run's own demonstrations
-    (out / "checkpoints" / "demonstrations.npz").unlink()
-    with pytest.raises(ConfigError, match="demonstrations .* are missing"):
-        train(exp, tmp_path / "run", env_steps=48)
+    demos = out / "checkpoints" / "demonstrations.npz"
+    with np.load(demos) as f:
+        original = {k: f[k] for k in f.files}
+    demos.unlink()  # a run carried to another machine: the demonstrations are not committed
+    train(exp, tmp_path / "run", env_steps=48)
+    with np.load(demos) as f:  # made again from the run's seed, identical
+        assert sorted(f.files) == sorted(original) and all(np.array_equal(f[k], original[k]) for k in original)
+    demos.unlink()
+    info = json.loads((out / "run.json").read_text())
+    info["imitation"]["samples"] += 1  # a record the data made again does not match
+    (out / "run.json").write_text(json.dumps(info))
+    with pytest.raises(ConfigError, match="demonstrations made again differ from the run's"):
+        train(exp, tmp_path / "run", env_steps=64)

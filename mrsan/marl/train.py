@@ -175,6 +175,8 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     warm_start = None if resuming else _warm_start(model, tc, resolved)
     imitation, demonstrations = (None, None) if resuming else _imitate(model, exp, tc)
     if method.ppo.bc_coef > 0:
+        if demonstrations is None and not run.demonstrations.exists():  # e.g. a run carried to another machine
+            demonstrations = _regenerate_demonstrations(run, exp, method, resolved)
         _keep_demonstrations(run, model, demonstrations, tc.seed + state.segments)
     compiled = compile_extractors(model.policy, tc.torch_threads) if tc.compile else []
     if compiled:
@@ -280,13 +282,30 @@ def _warm_start(model: MAPPO, tc: TrainConfig, resolved: dict) -> dict | None:
     return warm
 
 
+def _regenerate_demonstrations(run: _Run, exp: Experiment, method: LearnedMethod, resolved: dict) -> dict:
+    """The demonstrations of a resumed run whose file is missing (they are not committed: ~10^5
+    decisions), made again as at the run's start: the same initial actor (the seed), warm start,
+    cases and DAgger rounds give the same data, which is checked against the run's record."""
+    tc = method.train
+    recorded = (json.loads(run.run_json.read_text()) if run.run_json.exists() else {}).get("imitation") or {}
+    print(f"{run.demonstrations} is missing: making the run's demonstrations again from its seed "
+          f"({tc.imitate}, {tc.imitate_episodes} cases, {tc.imitate_dagger} DAgger rounds)", flush=True)
+    venv, fresh = _build_model(exp, method, make_vec_env(exp.env, tc.num_copies, 1, "native"))
+    _warm_start(fresh, tc, resolved)
+    record, data = _imitate(fresh, exp, tc)
+    venv.close()
+    for key in ("samples", "mse_after"):
+        if key in recorded and recorded[key] != record[key]:
+            raise ConfigError(f"{run.out}: the demonstrations made again differ from the run's ({key} "
+                              f"{record[key]} != {recorded[key]} in run.json); restore {run.demonstrations} "
+                              "or train afresh into a new --out")
+    return data
+
+
 def _keep_demonstrations(run: _Run, model: MAPPO, data: dict | None, seed: int) -> None:
     """Give ``ppo.bc_coef``'s demonstrations to the model: this segment's (also written to the run
     folder) or, when resuming, the run folder's."""
     if data is None:
-        if not run.demonstrations.exists():
-            raise ConfigError(f"{run.out}: ppo.bc_coef > 0 but the run's demonstrations ({run.demonstrations}) are "
-                              "missing; they are written when the run starts: train it afresh into a new --out")
         with np.load(run.demonstrations) as f:
             data = {"obs": {k[4:]: f[k] for k in f.files if k.startswith("obs_")}, "actions": f["actions"]}
     else:
