@@ -2,7 +2,9 @@
 imitation learning on ORCA demonstrations, then deep V-learning with ε-greedy exploration.
 
 ``train(experiment, out_dir)`` runs both phases on the experiment's env (forced to
-``action_mode: direct``) with the numbers of its ``cadrl:`` section (:class:`CADRLConfig`):
+``action_mode: direct``) with the numbers of its ``cadrl:`` section (:class:`CADRLConfig`),
+one phase function each (:func:`imitation_phase`, :func:`v_learning_phase`, :func:`export`)
+acting on one :class:`Training`:
 
 1. **Imitation learning.** ``il_episodes`` episodes in which every robot drives with ORCA
    toward its goal on what it sees (its own FOV view: visible humans and robots, with their
@@ -22,9 +24,10 @@ imitation learning on ORCA demonstrations, then deep V-learning with ε-greedy e
    CrowdNav). The target network is copied every ``target_update_interval`` episodes.
 3. **Best point (ours, optional).** With ``validation_interval`` > 0 the greedy network plays
    ``validation_episodes`` cases of the config's validation suite after imitation and every
-   ``validation_interval`` RL episodes (``validation.csv``); the best point by (team success,
-   robot goal rate), the rule the learned methods' best policy follows, then by progress
-   (closest approach to the goal), ties to the later, is copied to ``best.pt``. Validation
+   ``validation_interval`` RL episodes, with the learned methods' validation
+   (``mrsan.marl.validation.run_validation``; one ``curve.csv`` row each); the best point by
+   (team success, robot goal rate), the rule the learned methods' best policy follows, then by
+   progress (closest approach to the goal), ties to the later, is kept in ``best/``. Validation
    never changes training: its episodes come from their own seed range and draw no random
    numbers.
 
@@ -35,20 +38,35 @@ pairs (CADRL's composition), and the loss is (min_j V(pair_j) − target)².
 Rewards are ``cadrl.reward``'s: CrowdNav's (rebuilt from the env's per-step info: own
 collision, goal reached, closest surface distance to a human) or the env's SPEC §5 ones.
 
-Output in ``out_dir``: ``checkpoint.pt`` (model, target model, optimizer, counters, configs,
-git hash; no replay memory, so it stays a few hundred KB), written every
-``checkpoint_minutes``, at each validation point and at the end, ``best.pt`` (the checkpoint
-of the best validation point) and ``progress.csv`` (phase il_demo / il / rl,
-episode, env steps, wall seconds, ε, success / collision / timeout rates and the mean
-discounted return over the episodes since the previous row, value loss in network units,
-replay size). Running again on the same
-``out_dir`` resumes from the checkpoint: the episode counter continues, the CSV keeps only
-rows up to the checkpoint, and the replay memory is refilled with
-``resume_refill_episodes`` episodes first. An interrupted imitation phase restarts (it is
-short and deterministic). Case seeds come from the training range (below
-``TRAIN_SEED_LIMIT``), derived from (seed, phase, episode), so runs are reproducible.
+Output: the run folder every trainer writes (:mod:`mrsan.run_folder`), through the same
+helpers as the learned methods' trainer::
 
-This module never imports the learning stack (``mrsan.marl``).
+    config.yaml                  the resolved experiment (env with action_mode: direct, cadrl)
+    run.json                     method, name, budget, experiment file, each segment's git hash
+                                 and command line; at the end finished, env steps, wall time
+    curve.csv                    one row per validation point (updates = RL episodes so far)
+    checkpoints/last.pt          model, target model, optimizer, counters, configs, git hash (no
+                                 replay memory: a few hundred KB), written every
+                                 ``checkpoint_minutes``, at each validation point and at the end
+    checkpoints/last_state.json  its counters
+    best/policy.pt, policy.json  the checkpoint of the best validation point and its metadata
+    final/policy.pt, policy.json the checkpoint at the end of training and its metadata
+    progress.csv                 CADRL's training log: phase il_demo / il / rl, episode, env
+                                 steps, wall seconds, ε, success / collision / timeout rates and
+                                 the mean discounted return over the episodes since the previous
+                                 row, value loss in network units, replay size
+
+Every ``.pt`` is a checkpoint that ``baselines.cadrl.load_policy`` reads (``mrsan eval --method
+cadrl --checkpoint RUN/best/policy.pt``). Running again on the same ``out_dir`` resumes from
+``checkpoints/last.pt``: the episode counter continues, the logs and the curve keep only rows
+up to the checkpoint, and the replay memory is refilled with ``resume_refill_episodes``
+episodes first. An interrupted imitation phase restarts (it is short and deterministic). Case
+seeds come from the training range (below ``TRAIN_SEED_LIMIT``), derived from (seed, phase,
+episode), so runs are reproducible. A folder in the layout before (``checkpoint.pt``,
+``best.pt``, ``validation.csv``) is refused; ``scripts/migrate_cadrl_runs.py`` moves it to this one.
+
+This module never imports the PPO stack (SB3, ``mrsan.marl.train``); it shares the run folder
+(``mrsan.run_folder``) and the validation rollouts (``mrsan.marl.validation``).
 """
 
 from __future__ import annotations
@@ -56,36 +74,41 @@ from __future__ import annotations
 import argparse
 import copy
 import csv
-import os
+import io
 import shutil
-import subprocess
 import sys
 import time
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 import torch
+import yaml
 
 from baselines.cadrl import (ADDED_KEYS, CHECKPOINT_KIND, CHECKPOINT_VERSION, JOINT_STATE_DIM, CADRLConfig,
                              CADRLPolicy, joint_pairs, make_cadrl_config, make_policy,
                              min_pair_value, neighbour_states, read_checkpoint)
 from mrsan.env.config import EnvConfig
-from mrsan.env.parallel_env import CircleCrossingEnv, episode_outcome
-from mrsan.env.seeds import TRAIN_SEED_LIMIT, suite_seeds
-from mrsan.env.world import play_batch
+from mrsan.env.parallel_env import CircleCrossingEnv
+from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.eval.policy import strip_global, velocity_action
 from mrsan.experiment import Experiment, load_experiment
+from mrsan.marl.validation import run_validation, validation_seeds
+from mrsan.run_folder import (POLICY_META, CurveWriter, RunFolder, finish_run, jsonable, read_json,
+                              record_segment, refuse_other_run)
+from mrsan.run_info import git_hash, write_atomic, write_json
 from mrsan.sim.orca import orca_step
-from mrsan.typed_config import to_dict
+from mrsan.typed_config import ConfigError, to_dict
 
 CSV_FIELDS = ("phase", "episode", "env_steps", "wall_s", "epsilon", "episodes", "success_rate",
               "collision_rate", "timeout_rate", "mean_return", "loss", "memory")
-VALIDATION_FIELDS = ("episode", "env_steps", "wall_s", "success_rate", "robot_goal_rate",
-                     "closest_goal_distance", "collision_rate", "timeout_rate", "best")
 # config keys that may change between a run and its resumption
 RESUMABLE_KEYS = ("rl_episodes", "log_interval", "checkpoint_minutes", "resume_refill_episodes")
 PHASE_IL, PHASE_RL, PHASE_REFILL = 1, 2, 3
+CHECKPOINT_FILE, POLICY_FILE = "last.pt", "policy.pt"
+#: the checkpoints of the layout before the common run folder (scripts/migrate_cadrl_runs.py moves them)
+OLD_LAYOUT = ("checkpoint.pt", "best.pt")
 
 
 # ----------------------------------------------------------------------------- replay
@@ -282,21 +305,9 @@ def rl_samples(ep: dict, gamma_bar: float, target: torch.nn.Module, scale: float
         yield pairs, mask, values / scale
 
 
-def validation_metrics(policy: CADRLPolicy, env_cfg: EnvConfig, seeds: list[int]) -> dict[str, float]:
-    """The greedy policy on ``seeds``, all episodes stepped together: the joint outcome rates
-    (SPEC §7), the fraction of robots at their goal at the end and each robot's closest
-    approach to its goal (m, mean; 0 once reached)."""
-    world, _, _ = play_batch(env_cfg, seeds, policy.act_batch)
-    outcomes = [episode_outcome(world.episode.collision[e], bool(world.robots.reached[e].all()))
-                for e in range(len(seeds))]
-    n = max(len(outcomes), 1)
-    return {"success_rate": sum(o == "success" for o in outcomes) / n,
-            "robot_goal_rate": float(world.robots.reached.mean()),
-            "closest_goal_distance": float(np.where(world.robots.reached, 0.0, world.closest_goal_distance).mean()),
-            "collision_rate": sum(o.startswith("collision") for o in outcomes) / n,
-            "timeout_rate": sum(o == "timeout" for o in outcomes) / n}
 
 
+# ----------------------------------------------------------------------------- validation
 def validation_key(metrics: dict[str, float]) -> list[float]:
     """Larger is better: the learned methods' key (team success, robot goal rate), then progress
     (minus the closest approach to the goal), which still ranks networks whose every team
@@ -347,27 +358,9 @@ def optimize_batches(model, optimizer, memory, batches: int, batch_size: int, rn
 
 
 # ----------------------------------------------------------------------------- bookkeeping
-def git_hash() -> str:
-    here = Path(__file__).resolve().parent
-    try:
-        h = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
-                           timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return (h + ("-dirty" if dirty else "")) if h else "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
-    tmp = path.with_suffix(".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
-
-
 class ProgressLog:
-    """A CSV appended row by row (``progress.csv``, ``validation.csv``); on resume trimmed to
-    the checkpoint's counters (rows without a ``phase`` are RL-phase rows)."""
+    """CADRL's training log ``progress.csv``, appended row by row; on resume trimmed to the
+    checkpoint's counters (rows without a ``phase`` are RL-phase rows)."""
 
     def __init__(self, path: Path, fields: tuple[str, ...] = CSV_FIELDS):
         self.path = path
@@ -419,222 +412,378 @@ class Window:
                 "loss": float(np.mean(losses)) if losses else float("nan")}
 
 
+
+
+# ----------------------------------------------------------------------------- the run
+@dataclass
+class Counters:
+    """What a checkpoint records besides the networks and configs (under the same keys)."""
+
+    il_done: bool = False
+    rl_episode: int = 0
+    env_steps: int = 0               # imitation demonstrations included
+    wall_s: float = 0.0              # training wall time summed over segments, at the checkpoint
+    validated: int | None = None     # the last validated RL episode
+    best_key: list[float] | None = None  # validation_key of the best point
+    best_episode: int | None = None  # its RL episode (its checkpoint is best/policy.pt)
+
+
+class Training:
+    """One CADRL run being trained: its folder, env, networks, replay memory, counters and logs.
+
+    The phase functions (:func:`imitation_phase`, :func:`refill_replay`, :func:`v_learning_phase`,
+    :func:`export`) act on it; it checkpoints (:meth:`checkpoint`) and validates (:meth:`validate`).
+    """
+
+    def __init__(self, exp: Experiment, cfg: CADRLConfig, env_cfg: EnvConfig, run: RunFolder,
+                 say: Callable[[str], None]):
+        self.exp, self.cfg, self.env_cfg, self.run, self.say = exp, cfg, env_cfg, run, say
+        self.checkpoint_path = run.ckpt / CHECKPOINT_FILE
+        self.progress = ProgressLog(run.out / "progress.csv")
+        self.curve: CurveWriter | None = None  # opened by open_run once the checkpoint is known
+        self.env = CircleCrossingEnv(env_cfg)
+        torch.manual_seed(cfg.seed)
+        self.policy = make_policy(cfg, env_cfg)
+        self.model = self.policy.model
+        self.target = copy.deepcopy(self.model)
+        self.gamma_bar = self.policy.gamma_bar
+        self.memory = ReplayMemory(cfg.capacity, env_cfg.num_humans + max(env_cfg.num_robots - 1, 1))
+        self.optimizer: torch.optim.Optimizer | None = None
+        self.counters = Counters()
+        self.val_seeds = validation_seeds(env_cfg, cfg.validation_episodes) if cfg.validation_interval else None
+        self.saved: dict[str, Any] = {}  # the last checkpoint written or read, without its tensors
+        self._clock = (time.monotonic(), 0.0)
+
+    # -- clock and counters
+    def start_clock(self) -> None:
+        self._clock = (time.monotonic(), self.counters.wall_s)
+
+    def wall(self) -> float:
+        start, before = self._clock
+        return before + time.monotonic() - start
+
+    def budget_hit(self, env_steps: int | None) -> bool:
+        return env_steps is not None and self.counters.env_steps >= env_steps
+
+    # -- checkpoints
+    def resume(self) -> None:
+        """Networks, optimizer and counters from ``checkpoints/last.pt`` (the same settings only)."""
+        data = read_checkpoint(self.checkpoint_path)
+        _check_same_run(data, self.cfg, self.env_cfg, self.checkpoint_path)
+        self.model.load_state_dict(data["model"])
+        self.target.load_state_dict(data["target_model"])
+        defaults = Counters()
+        self.counters = Counters(**{f.name: data.get(f.name, getattr(defaults, f.name)) for f in fields(Counters)})
+        if self.counters.il_done:
+            self.optimizer = make_optimizer(self.model, self.cfg.rl_learning_rate, self.cfg.momentum)
+            self.optimizer.load_state_dict(data["optimizer"])
+        self.saved = _untensored(data)
+
+    def checkpoint(self) -> None:
+        """Write ``checkpoints/last.pt`` (networks, optimizer, counters, configs, git hash), then
+        its state file, each atomically."""
+        c = self.counters
+        data = {"kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION,
+                "model": self.model.state_dict(), "target_model": self.target.state_dict(),
+                "optimizer": self.optimizer.state_dict() if self.optimizer is not None else None,
+                **{k: getattr(c, k) for k in ("il_done", "rl_episode", "env_steps", "validated", "best_key",
+                                              "best_episode")},
+                "wall_s": self.wall(),
+                "cadrl_config": to_dict(self.cfg), "env_config": to_dict(self.env_cfg),
+                "experiment": self.exp.name, "git": git_hash()}
+        buffer = io.BytesIO()
+        torch.save(data, buffer)
+        write_atomic(self.checkpoint_path, buffer.getvalue())
+        self.saved = _untensored(data)
+        write_json(self.run.state, checkpoint_state(self.saved))
+
+    def policy_metadata(self) -> dict[str, Any]:
+        return policy_metadata(self.saved, self.exp.method)
+
+    def keep_best(self, row: dict[str, Any] | None) -> None:
+        """Copy the last checkpoint to ``best/`` (the best validation point, ``row`` its curve row)."""
+        write_atomic(self.run.best / POLICY_FILE, self.checkpoint_path.read_bytes())
+        write_json(self.run.best / POLICY_META, self.policy_metadata() | {
+            "selected": "best validation point", "validation": jsonable(row or {})})
+
+    # -- validation
+    def validate(self, last: bool = False) -> None:
+        """Validate the current network when due (every ``validation_interval`` RL episodes from 0,
+        and at the end of training): a curve row, a checkpoint, and ``best/`` on a new best."""
+        c, cfg = self.counters, self.cfg
+        episode = c.rl_episode
+        if not cfg.validation_interval or c.validated == episode:
+            return
+        if not last and episode % cfg.validation_interval:
+            return
+        metrics = run_validation(self.policy.act_batch, self.env_cfg, self.val_seeds)
+        key = validation_key(metrics)
+        best = c.best_key is None or key >= list(c.best_key)
+        if best:
+            c.best_key, c.best_episode = key, episode
+        c.validated = episode
+        row = {"env_steps": c.env_steps, "agent_steps": c.env_steps * self.env_cfg.num_robots, "updates": episode,
+               "wall_s": round(self.wall(), 2), **metrics}
+        self.curve.append(row)
+        self.checkpoint()
+        if best:
+            self.keep_best(row)
+        self.say(f"cadrl: validation at RL episode {episode}: success {metrics['success_rate']:.3f}, robot goal "
+                 f"rate {metrics['robot_goal_rate']:.3f}{' (best so far)' if best else ''}")
+
+
+def open_run(exp: Experiment, cfg: CADRLConfig, env_cfg: EnvConfig, out: Path, say: Callable[[str], None],
+             env_steps: int | None = None) -> Training:
+    """The run in ``out``: resumed from its checkpoint (logs, curve and ``best/`` as the checkpoint
+    left them) or new; the resolved config written and this segment recorded in run.json (its
+    budget: ``cadrl.rl_episodes`` and, when given, ``env_steps``)."""
+    run = RunFolder(out)
+    run.out.mkdir(parents=True, exist_ok=True)
+    _refuse_foreign(run)
+    resuming = (run.ckpt / CHECKPOINT_FILE).is_file()
+    if not resuming:
+        refuse_other_run(run)
+    t = Training(exp, cfg, env_cfg, run, say)
+    if resuming:
+        t.resume()
+        _reconcile_best(t)
+    c = t.counters
+    if c.il_done:
+        t.progress.trim(True, c.rl_episode)
+    else:
+        t.progress.path.unlink(missing_ok=True)
+    t.curve = CurveWriter(run.curve, keep_until_env_steps=_validated_env_steps(run.curve, c.validated))
+    if c.validated is None:
+        for name in (POLICY_FILE, POLICY_META):
+            (run.best / name).unlink(missing_ok=True)
+    write_atomic(run.config, yaml.safe_dump(resolved_config(exp, cfg, env_cfg), sort_keys=False))
+    record_segment(run, exp, budget_env_steps=env_steps, start_env_steps=c.env_steps, budget_rl_episodes=cfg.rl_episodes)
+    if resuming:
+        say(f"cadrl: resuming {out} at RL episode {c.rl_episode} "
+            f"({c.env_steps} env steps, {c.wall_s / 60:.1f} min so far)")
+    return t
+
+
+def resolved_config(exp: Experiment, cfg: CADRLConfig, env_cfg: EnvConfig) -> dict[str, Any]:
+    return {"name": exp.name, "method": exp.method, "env": to_dict(env_cfg), "cadrl": to_dict(cfg)}
+
+
+def checkpoint_state(checkpoint: dict[str, Any]) -> dict[str, Any]:
+    """``checkpoints/last_state.json`` of a checkpoint: its counters, wall seconds and git hash."""
+    return {f.name: checkpoint.get(f.name, getattr(Counters(), f.name)) for f in fields(Counters)} | {
+        "git": checkpoint.get("git")}
+
+
+def policy_metadata(checkpoint: dict[str, Any], method: str = "cadrl") -> dict[str, Any]:
+    """``policy.json`` of a checkpoint (``best/`` or ``final/``): the keys every trainer's policy
+    metadata has (``mrsan.run_folder``), with the CADRL settings and the RL episode."""
+    env, cadrl = dict(checkpoint["env_config"]), dict(checkpoint["cadrl_config"])
+    steps = int(checkpoint.get("env_steps") or 0)
+    return dict(method=method, name=checkpoint.get("experiment"), env=env, cadrl=cadrl, seed=cadrl.get("seed"),
+                env_steps=steps, agent_steps=steps * int(env["num_robots"]), rl_episode=checkpoint.get("rl_episode"),
+                wall_s=round(float(checkpoint.get("wall_s") or 0.0), 1), git=checkpoint.get("git"))
+
+
+def _untensored(checkpoint: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in checkpoint.items() if k not in ("model", "target_model", "optimizer")}
+
+
+# ----------------------------------------------------------------------------- phases
+def imitation_phase(t: Training) -> None:
+    """ORCA demonstrations into the replay memory (their discounted returns as targets), ``il_epochs``
+    epochs of SGD on them, then the target network and the RL optimizer; checkpointed."""
+    cfg, c = t.cfg, t.counters
+    t.say(f"cadrl: imitation learning, {cfg.il_episodes} ORCA episodes ({cfg.il_demonstrator} view), "
+          f"{cfg.il_epochs} epochs")
+    demo = OrcaDemonstrator(t.env_cfg, cfg.il_safety_space, privileged=cfg.il_demonstrator == "full")
+    win = Window()
+    c.env_steps = 0
+    for e in range(cfg.il_episodes):
+        case, _ = episode_seed(cfg.seed, PHASE_IL, e)
+        ep = run_episode(t.env, case, demo=demo, cadrl_cfg=cfg)
+        c.env_steps += ep["steps"]
+        win.add(ep, episode_return(ep, t.gamma_bar))
+        for p, m, v in il_samples(ep, t.gamma_bar, cfg.value_scale):
+            t.memory.push(p, m, v)
+    t.progress.append({"phase": "il_demo", "episode": 0, "env_steps": c.env_steps, "wall_s": t.wall(),
+                       "epsilon": "", **win.row(), "memory": len(t.memory)})
+    t.say(f"cadrl: ORCA demos: success {win.row()['success_rate']:.2f}, {len(t.memory)} states, {t.wall():.0f} s")
+    il_opt = make_optimizer(t.model, cfg.il_learning_rate, cfg.momentum)
+    rng = np.random.default_rng([cfg.seed, PHASE_IL])
+    loss = float("nan")
+    for epoch in range(cfg.il_epochs):
+        loss = optimize_epochs(t.model, il_opt, t.memory, 1, cfg.batch_size, rng)[0]
+        t.progress.append({"phase": "il", "episode": epoch + 1, "env_steps": c.env_steps, "wall_s": t.wall(),
+                           "epsilon": "", "loss": loss, "memory": len(t.memory)})
+    t.say(f"cadrl: imitation done, loss {loss:.4g}, {t.wall():.0f} s")
+    t.target.load_state_dict(t.model.state_dict())
+    t.optimizer = make_optimizer(t.model, cfg.rl_learning_rate, cfg.momentum)
+    c.il_done = True
+    t.checkpoint()
+
+
+def refill_replay(t: Training, env_steps: int | None) -> None:
+    """After a resume (the replay memory is not checkpointed): ``resume_refill_episodes`` episodes
+    of the current network into the memory, when V-learning has episodes left."""
+    cfg, c = t.cfg, t.counters
+    if c.rl_episode >= cfg.rl_episodes or cfg.resume_refill_episodes <= 0 or t.budget_hit(env_steps):
+        return
+    eps = cfg.epsilon(c.rl_episode)
+    for e in range(cfg.resume_refill_episodes):
+        case, rng = episode_seed(cfg.seed, PHASE_REFILL, c.rl_episode * 1000 + e)
+        ep = run_episode(t.env, case, policy=t.policy, epsilon=eps, rng=rng)
+        c.env_steps += ep["steps"]
+        for p, m, v in rl_samples(ep, t.gamma_bar, t.target, cfg.value_scale):
+            t.memory.push(p, m, v)
+    t.say(f"cadrl: replay refilled with {cfg.resume_refill_episodes} episodes ({len(t.memory)} states)")
+
+
+def v_learning_phase(t: Training, env_steps: int | None) -> None:
+    """Deep V-learning until ``rl_episodes`` (or ``env_steps``): each RL episode samples
+    ``sample_episodes`` ε-greedy episodes into the replay memory and runs ``train_batches`` SGD
+    batches; the target network follows every ``target_update_interval`` episodes; a log row every
+    ``log_interval``, validation when due, a checkpoint every ``checkpoint_minutes``."""
+    cfg, c = t.cfg, t.counters
+    last_checkpoint = time.monotonic()
+    win = Window()
+    t.validate()  # the imitation network (episode 0), or a point a killed run left undone
+    while c.rl_episode < cfg.rl_episodes and not t.budget_hit(env_steps):
+        episode = c.rl_episode
+        eps = cfg.epsilon(episode)
+        for s in range(cfg.sample_episodes):
+            case, rng = episode_seed(cfg.seed, PHASE_RL, episode * cfg.sample_episodes + s)
+            ep = run_episode(t.env, case, policy=t.policy, epsilon=eps, rng=rng)
+            c.env_steps += ep["steps"]
+            win.add(ep, episode_return(ep, t.gamma_bar))
+            for p, m, v in rl_samples(ep, t.gamma_bar, t.target, cfg.value_scale):
+                t.memory.push(p, m, v)
+        # the batches draw from the last sampled episode's generator (reproducible from (seed, episode))
+        win.losses.append(optimize_batches(t.model, t.optimizer, t.memory, cfg.train_batches, cfg.batch_size, rng))
+        c.rl_episode = episode = episode + 1
+        if episode % cfg.target_update_interval == 0:
+            t.target.load_state_dict(t.model.state_dict())
+        if episode % cfg.log_interval == 0 or episode == cfg.rl_episodes:
+            row = win.row()
+            t.progress.append({"phase": "rl", "episode": episode, "env_steps": c.env_steps, "wall_s": t.wall(),
+                               "epsilon": eps, **row, "memory": len(t.memory)})
+            t.say(f"cadrl: episode {episode}/{cfg.rl_episodes} eps {eps:.3f} success {row['success_rate']:.2f} "
+                  f"collision {row['collision_rate']:.2f} return {row['mean_return']:.2f} loss {row['loss']:.3g} "
+                  f"({t.wall() / 60:.1f} min)")
+            win = Window()
+        t.validate()
+        if time.monotonic() - last_checkpoint >= cfg.checkpoint_minutes * 60.0:
+            t.checkpoint()
+            last_checkpoint = time.monotonic()
+
+
+def export(t: Training) -> None:
+    """The end of training: the last validation point, the last checkpoint, ``final/`` (that
+    checkpoint and its metadata), best/'s provenance and run.json's summary."""
+    t.validate(last=True)
+    t.checkpoint()
+    run, c = t.run, t.counters
+    write_atomic(run.final / POLICY_FILE, t.checkpoint_path.read_bytes())
+    write_json(run.final / POLICY_META, t.policy_metadata())
+    if (run.best / POLICY_META).is_file():  # the run it was selected from
+        write_json(run.best / POLICY_META, read_json(run.best / POLICY_META) | {"selected_from_env_steps": c.env_steps})
+    finish_run(run, env_steps=c.env_steps, agent_steps=c.env_steps * t.env_cfg.num_robots, wall_s=t.saved["wall_s"])
+
+
 # ----------------------------------------------------------------------------- train
 def train(experiment: Experiment | str | Path, out_dir: str | Path, *, episodes: int | None = None,
           env_steps: int | None = None, il_episodes: int | None = None, seed: int | None = None,
-          log: Callable[[str], None] | None = print) -> Path:
-    """Train CADRL for ``experiment`` (an :class:`Experiment` or a config path) into ``out_dir``.
+          progress_bar: bool | None = None, log: Callable[[str], None] | None = print) -> Path:
+    """Train CADRL for ``experiment`` (an :class:`Experiment` or a config path) into the run
+    folder ``out_dir``; returns that folder (its ``final/policy.pt`` loads with
+    ``baselines.cadrl.load_policy``).
 
     ``episodes`` overrides ``cadrl.rl_episodes`` (the deep V-learning episode target),
     ``il_episodes`` overrides ``cadrl.il_episodes``, ``seed`` overrides ``cadrl.seed``;
     ``env_steps`` (optional) stops the RL phase at the end of the episode in which the
     total number of environment steps (IL demonstrations included) reaches it. Running
-    again on the same ``out_dir`` resumes from ``out_dir/checkpoint.pt``. Returns the path
-    of the final checkpoint, loadable with ``baselines.cadrl.load_policy``.
+    again on the same ``out_dir`` resumes from its ``checkpoints/last.pt``. ``progress_bar`` is
+    accepted for ``mrsan train``'s sake: CADRL prints a line per ``log_interval`` instead.
     """
+    del progress_bar
     torch.set_num_threads(1)
     say = log or (lambda _msg: None)
     exp = experiment if isinstance(experiment, Experiment) else load_experiment(experiment)
-    overrides: dict[str, Any] = {}
-    if episodes is not None:
-        overrides["rl_episodes"] = int(episodes)
-    if il_episodes is not None:
-        overrides["il_episodes"] = int(il_episodes)
-    if seed is not None:
-        overrides["seed"] = int(seed)
+    overrides = {k: int(v) for k, v in (("rl_episodes", episodes), ("il_episodes", il_episodes), ("seed", seed))
+                 if v is not None}
     cfg = exp.parse("cadrl", lambda s: make_cadrl_config(s, **overrides))
     env_cfg = exp.env if exp.env.action_mode == "direct" else exp.env.replace(action_mode="direct")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_path = out / "checkpoint.pt"
-    best_path = out / "best.pt"
-    progress = ProgressLog(out / "progress.csv")
-    val_log = ProgressLog(out / "validation.csv", VALIDATION_FIELDS)
-
-    env = CircleCrossingEnv(env_cfg)
-    torch.manual_seed(cfg.seed)
-    policy = make_policy(cfg, env_cfg)
-    model = policy.model
-    target = copy.deepcopy(model)
-    gamma_bar = policy.gamma_bar
-    k = env_cfg.num_humans + max(env_cfg.num_robots - 1, 1)
-    memory = ReplayMemory(cfg.capacity, k)
-    state = {"il_done": False, "rl_episode": 0, "env_steps": 0, "wall_s": 0.0}
-    # validation (cadrl.validation_interval > 0): the last validated RL episode and the best point
-    state.update({"validated": None, "best_key": None, "best_episode": None})
-    optimizer = None
-
-    if ckpt_path.exists():
-        data = read_checkpoint(ckpt_path)
-        _check_same_run(data, cfg, env_cfg, ckpt_path)
-        model.load_state_dict(data["model"])
-        target.load_state_dict(data["target_model"])
-        state.update({k_: data.get(k_, state[k_]) for k_ in state})
-        if state["il_done"]:
-            optimizer = make_optimizer(model, cfg.rl_learning_rate, cfg.momentum)
-            optimizer.load_state_dict(data["optimizer"])
-        progress.trim(state["il_done"], state["rl_episode"])
-        _reconcile_best(state, ckpt_path, best_path)
-        say(f"cadrl: resuming {out} at RL episode {state['rl_episode']} "
-            f"({state['env_steps']} env steps, {state['wall_s'] / 60:.1f} min so far)")
+    t = open_run(exp, cfg, env_cfg, Path(out_dir), say, env_steps)
+    t.start_clock()
+    if not t.counters.il_done:
+        imitation_phase(t)
     else:
-        progress.trim(False, 0)
-    if progress.path.exists() and not state["il_done"]:
-        progress.path.unlink()
-    # validation rows up to the last validation point the checkpoint recorded
-    val_log.trim(state["il_done"], -1 if state["validated"] is None else state["validated"])
-    if not state["il_done"] or state["validated"] is None:
-        val_log.path.unlink(missing_ok=True)
-        best_path.unlink(missing_ok=True)
-    val_seeds = suite_seeds(env_cfg, cfg.validation_episodes, "validation") if cfg.validation_interval else []
-
-    start = time.monotonic()
-    wall0 = state["wall_s"]
-
-    def wall() -> float:
-        return wall0 + time.monotonic() - start
-
-    def checkpoint() -> None:
-        save_checkpoint(ckpt_path, {
-            "kind": CHECKPOINT_KIND, "version": CHECKPOINT_VERSION,
-            "model": model.state_dict(), "target_model": target.state_dict(),
-            "optimizer": optimizer.state_dict() if optimizer is not None else None,
-            **{k_: state[k_] for k_ in ("il_done", "rl_episode", "env_steps", "validated", "best_key",
-                                        "best_episode")},
-            "wall_s": wall(),
-            "cadrl_config": to_dict(cfg), "env_config": to_dict(env_cfg),
-            "experiment": exp.name, "git": git_hash(),
-        })
-
-    def validation_point(last: bool = False) -> None:
-        """Validate the current network (due every ``validation_interval`` RL episodes from 0, and
-        at the end of training), record it, checkpoint, and copy the checkpoint to best.pt on a
-        new best."""
-        episode = state["rl_episode"]
-        if not cfg.validation_interval or state["validated"] == episode:
-            return
-        if not last and episode % cfg.validation_interval:
-            return
-        metrics = validation_metrics(policy, env_cfg, val_seeds)
-        key = validation_key(metrics)
-        best = state["best_key"] is None or key >= list(state["best_key"])
-        if best:
-            state["best_key"], state["best_episode"] = key, episode
-        state["validated"] = episode
-        val_log.append({"episode": episode, "env_steps": state["env_steps"], "wall_s": wall(), **metrics,
-                        "best": int(best)})
-        checkpoint()
-        if best:
-            _copy_atomic(ckpt_path, best_path)
-        say(f"cadrl: validation at RL episode {episode}: success {metrics['success_rate']:.3f}, robot goal "
-            f"rate {metrics['robot_goal_rate']:.3f}{' (best so far)' if best else ''}")
-
-    # ---------------------------------------------------------------- imitation learning
-    if not state["il_done"]:
-        say(f"cadrl: imitation learning, {cfg.il_episodes} ORCA episodes ({cfg.il_demonstrator} view), "
-            f"{cfg.il_epochs} epochs")
-        demo = OrcaDemonstrator(env_cfg, cfg.il_safety_space, privileged=cfg.il_demonstrator == "full")
-        win = Window()
-        state["env_steps"] = 0
-        for e in range(cfg.il_episodes):
-            case, _ = episode_seed(cfg.seed, PHASE_IL, e)
-            ep = run_episode(env, case, demo=demo, cadrl_cfg=cfg)
-            state["env_steps"] += ep["steps"]
-            win.add(ep, episode_return(ep, gamma_bar))
-            for p, m, v in il_samples(ep, gamma_bar, cfg.value_scale):
-                memory.push(p, m, v)
-        progress.append({"phase": "il_demo", "episode": 0, "env_steps": state["env_steps"],
-                         "wall_s": wall(), "epsilon": "", **win.row(), "memory": len(memory)})
-        say(f"cadrl: ORCA demos: success {win.row()['success_rate']:.2f}, "
-            f"{len(memory)} states, {wall():.0f} s")
-        il_opt = make_optimizer(model, cfg.il_learning_rate, cfg.momentum)
-        rng = np.random.default_rng([cfg.seed, PHASE_IL])
-        for epoch in range(cfg.il_epochs):
-            loss = optimize_epochs(model, il_opt, memory, 1, cfg.batch_size, rng)[0]
-            progress.append({"phase": "il", "episode": epoch + 1, "env_steps": state["env_steps"],
-                             "wall_s": wall(), "epsilon": "", "loss": loss, "memory": len(memory)})
-        say(f"cadrl: imitation done, loss {loss if cfg.il_epochs else float('nan'):.4g}, {wall():.0f} s")
-        target.load_state_dict(model.state_dict())
-        optimizer = make_optimizer(model, cfg.rl_learning_rate, cfg.momentum)
-        state["il_done"] = True
-        checkpoint()
-    elif state["rl_episode"] < cfg.rl_episodes and cfg.resume_refill_episodes > 0 and not _budget_hit(state, env_steps):
-        eps = cfg.epsilon(state["rl_episode"])
-        for e in range(cfg.resume_refill_episodes):
-            case, rng = episode_seed(cfg.seed, PHASE_REFILL, state["rl_episode"] * 1000 + e)
-            ep = run_episode(env, case, policy=policy, epsilon=eps, rng=rng)
-            state["env_steps"] += ep["steps"]
-            for p, m, v in rl_samples(ep, gamma_bar, target, cfg.value_scale):
-                memory.push(p, m, v)
-        say(f"cadrl: replay refilled with {cfg.resume_refill_episodes} episodes ({len(memory)} states)")
-
-    # ---------------------------------------------------------------- deep V-learning
-    last_ckpt = time.monotonic()
-    win = Window()
+        refill_replay(t, env_steps)
     try:
-        validation_point()  # the imitation network (episode 0), or a point a killed run left undone
-        while state["rl_episode"] < cfg.rl_episodes and not _budget_hit(state, env_steps):
-            episode = state["rl_episode"]
-            eps = cfg.epsilon(episode)
-            for s in range(cfg.sample_episodes):
-                case, rng = episode_seed(cfg.seed, PHASE_RL, episode * cfg.sample_episodes + s)
-                ep = run_episode(env, case, policy=policy, epsilon=eps, rng=rng)
-                state["env_steps"] += ep["steps"]
-                win.add(ep, episode_return(ep, gamma_bar))
-                for p, m, v in rl_samples(ep, gamma_bar, target, cfg.value_scale):
-                    memory.push(p, m, v)
-            win.losses.append(optimize_batches(model, optimizer, memory, cfg.train_batches,
-                                               cfg.batch_size, rng))
-            state["rl_episode"] = episode = episode + 1
-            if episode % cfg.target_update_interval == 0:
-                target.load_state_dict(model.state_dict())
-            if episode % cfg.log_interval == 0 or episode == cfg.rl_episodes:
-                row = win.row()
-                progress.append({"phase": "rl", "episode": episode, "env_steps": state["env_steps"],
-                                 "wall_s": wall(), "epsilon": eps, **row, "memory": len(memory)})
-                say(f"cadrl: episode {episode}/{cfg.rl_episodes} eps {eps:.3f} success "
-                    f"{row['success_rate']:.2f} collision {row['collision_rate']:.2f} return "
-                    f"{row['mean_return']:.2f} loss {row['loss']:.3g} ({wall() / 60:.1f} min)")
-                win = Window()
-            validation_point()
-            if time.monotonic() - last_ckpt >= cfg.checkpoint_minutes * 60.0:
-                checkpoint()
-                last_ckpt = time.monotonic()
+        v_learning_phase(t, env_steps)
     except KeyboardInterrupt:
-        checkpoint()
-        say(f"cadrl: interrupted; checkpoint at RL episode {state['rl_episode']} in {ckpt_path}")
+        t.checkpoint()
+        say(f"cadrl: interrupted; checkpoint at RL episode {t.counters.rl_episode} in {t.checkpoint_path}")
         raise
-    validation_point(last=True)
-    checkpoint()
-    best = f"; best validation point: RL episode {state['best_episode']}" if state["best_episode"] is not None else ""
-    say(f"cadrl: done, {state['rl_episode']} RL episodes, {state['env_steps']} env steps, "
-        f"{wall() / 60:.1f} min -> {ckpt_path}{best}")
-    return ckpt_path
+    export(t)
+    c = t.counters
+    best = f"; best validation point: RL episode {c.best_episode}" if c.best_episode is not None else ""
+    say(f"cadrl: done, {c.rl_episode} RL episodes, {c.env_steps} env steps, "
+        f"{t.wall() / 60:.1f} min -> {t.run.out}{best}")
+    return t.run.out
 
 
-def _copy_atomic(src: Path, dst: Path) -> None:
-    tmp = dst.with_suffix(".tmp")
-    shutil.copyfile(src, tmp)
-    os.replace(tmp, dst)
+# ----------------------------------------------------------------------------- checks
+def _refuse_foreign(run: RunFolder) -> None:
+    """Refuse a folder in CADRL's layout before the common run folder (to migrate first) or one
+    holding another trainer's checkpoint."""
+    old = [name for name in OLD_LAYOUT if (run.out / name).exists()]
+    if old:
+        raise ConfigError(f"{run.out} holds a CADRL run in the layout before the common run folder "
+                          f"({', '.join(old)}); move it with `python scripts/migrate_cadrl_runs.py {run.out}` "
+                          "and rerun (nothing was changed)")
+    other = [p.name for p in run.ckpt.glob("last.*") if p.name != CHECKPOINT_FILE]
+    if other:
+        raise ConfigError(f"{run.out} holds another trainer's checkpoint ({', '.join(other)}); choose another "
+                          "--out (nothing was changed)")
 
 
-def _reconcile_best(state: dict, ckpt_path: Path, best_path: Path) -> None:
-    """After a resume: best.pt must hold the checkpoint's best point. A run killed between its
-    checkpoint at a new best and the copy gets the copy now (the checkpoint is that point)."""
-    best = state["best_episode"]
+def _validated_env_steps(curve: Path, validated: int | None) -> int | None:
+    """The env steps of the curve row of RL episode ``validated`` (the checkpoint's last validation
+    point; rows past it were written after the checkpoint); None: no validation point yet, -1: its
+    row is missing."""
+    if validated is None:
+        return None
+    try:
+        with curve.open(newline="") as fh:
+            rows = [r for r in csv.DictReader(fh) if int(float(r["updates"])) == validated]
+    except (OSError, KeyError, ValueError):
+        rows = []
+    return int(float(rows[-1]["env_steps"])) if rows else -1
+
+
+def _curve_row(curve: Path, episode: int) -> dict | None:
+    try:
+        with curve.open(newline="") as fh:
+            rows = [r for r in csv.DictReader(fh) if int(float(r["updates"])) == episode]
+    except (OSError, KeyError, ValueError):
+        rows = []
+    return rows[-1] if rows else None
+
+
+def _reconcile_best(t: Training) -> None:
+    """After a resume: ``best/policy.pt`` must hold the checkpoint's best point. A run killed between
+    its checkpoint at a new best and the copy gets the copy now (the checkpoint is that point)."""
+    best = t.counters.best_episode
     if best is None:
         return
-    have = read_checkpoint(best_path)["rl_episode"] if best_path.exists() else None
+    path = t.run.best / POLICY_FILE
+    have = read_checkpoint(path)["rl_episode"] if path.exists() else None
     if have == best:
         return
-    if state["rl_episode"] != best:
-        raise ValueError(f"{best_path} holds RL episode {have} but the run's best validation point is "
-                         f"{best}, which {ckpt_path} cannot restore; use a new out dir")
-    _copy_atomic(ckpt_path, best_path)
-
-
-def _budget_hit(state: dict, env_steps: int | None) -> bool:
-    return env_steps is not None and state["env_steps"] >= env_steps
+    if t.counters.rl_episode != best:
+        raise ValueError(f"{path} holds RL episode {have} but the run's best validation point is "
+                         f"{best}, which {t.checkpoint_path} cannot restore; use a new out dir")
+    t.keep_best(_curve_row(t.run.curve, best))
 
 
 def _check_same_run(data: dict, cfg: CADRLConfig, env_cfg: EnvConfig, path: Path) -> None:
@@ -667,17 +816,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--il-episodes", type=int, default=None, help="override cadrl.il_episodes")
     p.add_argument("--env-steps", type=int, default=None, help="stop RL at this many env steps")
     p.add_argument("--seed", type=int, default=None, help="override cadrl.seed")
-    p.add_argument("--copy-to", default=None, help="also copy the final checkpoint here")
+    p.add_argument("--copy-to", default=None, help="also copy the final checkpoint (final/policy.pt) here")
     args = p.parse_args(argv)
     try:
         exp = load_experiment(args.config)
         out = args.out or str(Path("runs") / exp.name)
-        path = train(exp, out, episodes=args.episodes, env_steps=args.env_steps,
-                     il_episodes=args.il_episodes, seed=args.seed)
+        run = train(exp, out, episodes=args.episodes, env_steps=args.env_steps,
+                    il_episodes=args.il_episodes, seed=args.seed)
         if args.copy_to:
             Path(args.copy_to).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, args.copy_to)
-            print(f"cadrl: copied {path} -> {args.copy_to}")
+            shutil.copyfile(run / "final" / POLICY_FILE, args.copy_to)
+            print(f"cadrl: copied {run / 'final' / POLICY_FILE} -> {args.copy_to}")
     except ValueError as err:  # ConfigError is a ValueError
         print(f"cadrl_train: error: {err}", file=sys.stderr)
         return 2

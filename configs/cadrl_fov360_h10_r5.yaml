@@ -34,7 +34,7 @@ cadrl:
   reward: crowdnav      # CrowdNav's crowd_sim reward (goal +1, collision -0.25, discomfort below 0.2 m)
   value_scale: 1.0
   validation_interval: 60   # the best of 11 points (imitation network, every 60 RL episodes) on 64
-  validation_episodes: 64   # validation cases is kept as best.pt, as for the learned methods
+  validation_episodes: 64   # validation cases is kept in best/, as for the learned methods
   log_interval: 10
   checkpoint_minutes: 3.0
   resume_refill_episodes: 10

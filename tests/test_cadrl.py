@@ -148,7 +148,11 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
-def test_tiny_training_checkpoints_and_resumes(tmp_path):
+def test_tiny_training_writes_the_common_run_folder_checkpoints_and_resumes(tmp_path):
+    import json
+
+    import yaml
+
     from baselines.cadrl_train import train
 
     cfg_path = tmp_path / "tiny.yaml"
@@ -159,11 +163,28 @@ def test_tiny_training_checkpoints_and_resumes(tmp_path):
         "        log_interval: 1, target_update_interval: 2, epsilon_decay: 2,\n"
         "        resume_refill_episodes: 1, capacity: 2000}\n")
     out = tmp_path / "run"
-    path = train(str(cfg_path), out, log=None)
-    assert path == out / "checkpoint.pt" and path.stat().st_size < 1_000_000
+    assert train(str(cfg_path), out, log=None) == out
+    path = out / "checkpoints" / "last.pt"
+    assert path.stat().st_size < 1_000_000
     ck = torch.load(path, weights_only=False)
     assert ck["rl_episode"] == 3 and ck["il_done"] and ck["env_config"]["num_robots"] == 2
     assert ck["git"]
+    # the run folder every trainer writes (mrsan.run_folder)
+    assert (out / "final" / "policy.pt").read_bytes() == path.read_bytes()
+    meta = json.loads((out / "final" / "policy.json").read_text())
+    assert (meta["method"], meta["seed"], meta["env_steps"], meta["agent_steps"], meta["rl_episode"]) == (
+        "cadrl", 0, ck["env_steps"], 2 * ck["env_steps"], 3)
+    assert meta["git"] == ck["git"] and meta["wall_s"] == round(ck["wall_s"], 1)
+    state = json.loads((out / "checkpoints" / "last_state.json").read_text())
+    assert (state["env_steps"], state["rl_episode"], state["wall_s"]) == (ck["env_steps"], 3, ck["wall_s"])
+    info = json.loads((out / "run.json").read_text())
+    assert (info["method"], info["name"], info["finished"], info["env_steps"], info["budget_rl_episodes"]) == (
+        "cadrl", "cadrl_tiny", True, ck["env_steps"], 3)
+    assert len(info["segments"]) == 1 and info["segments"][0]["git"] and info["segments"][0]["command"]
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["method"] == "cadrl" and resolved["cadrl"]["rl_episodes"] == 3
+    assert resolved["env"]["action_mode"] == "direct"
+    assert not (out / "best").exists() and (out / "curve.csv").read_text().count("\n") == 1  # no validation
     rows = _rows(out / "progress.csv")
     assert [r["episode"] for r in rows if r["phase"] == "rl"] == ["1", "2", "3"]
     assert sum(r["phase"] == "il" for r in rows) == 2
@@ -171,6 +192,8 @@ def test_tiny_training_checkpoints_and_resumes(tmp_path):
     train(str(cfg_path), out, episodes=5, log=None)
     ck2 = torch.load(path, weights_only=False)
     assert ck2["rl_episode"] == 5 and ck2["env_steps"] > ck["env_steps"]
+    assert json.loads((out / "final" / "policy.json").read_text())["rl_episode"] == 5
+    assert len(json.loads((out / "run.json").read_text())["segments"]) == 2
     rows = _rows(out / "progress.csv")
     assert [r["episode"] for r in rows if r["phase"] == "rl"] == ["1", "2", "3", "4", "5"]
     assert sum(r["phase"] == "il" for r in rows) == 2
@@ -185,14 +208,40 @@ def test_tiny_training_checkpoints_and_resumes(tmp_path):
         train(str(cfg_path), out, log=None)
     # the checkpoint drives any env size (pairwise network), through the registry loader
     env = make_env(action_mode="direct", num_robots=3, num_humans=5, fov_deg=90)
-    pol = load_policy(path, env.cfg)
+    pol = load_policy(out / "final" / "policy.pt", env.cfg)
     assert pol.trained_env.num_robots == 2
     obs, _ = env.reset(seed=0)
     acts = pol.act(strip_global(obs))
     assert set(acts) == set(env.agents)
 
 
+def test_training_refuses_a_folder_of_another_run_or_of_the_old_layout(tmp_path):
+    from baselines.cadrl_train import train
+
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text("name: t\nmethod: cadrl\nenv: {num_humans: 2, num_robots: 2, action_mode: direct}\n"
+                   "cadrl: {il_episodes: 1, il_epochs: 1, rl_episodes: 1}\n")
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "checkpoint.pt").write_bytes(b"")
+    with pytest.raises(ConfigError, match=r"layout before .*scripts/migrate_cadrl_runs.py"):
+        train(str(cfg), old, log=None)
+    learned = tmp_path / "learned"
+    (learned / "checkpoints").mkdir(parents=True)
+    (learned / "checkpoints" / "last.zip").write_bytes(b"")
+    with pytest.raises(ConfigError, match="another trainer's checkpoint"):
+        train(str(cfg), learned, log=None)
+    finished = tmp_path / "finished"  # a run folder without a checkpoint (say, copied without it)
+    (finished / "final").mkdir(parents=True)
+    (finished / "run.json").write_text('{"finished": true}')
+    with pytest.raises(ConfigError, match="already holds a run"):
+        train(str(cfg), finished, log=None)
+    assert sorted(p.name for p in finished.iterdir()) == ["final", "run.json"]  # nothing was changed
+
+
 def test_validation_keeps_the_best_point_and_never_changes_training(tmp_path):
+    import json
+
     from baselines.cadrl_train import train
 
     tiny = ("name: cadrl_tiny\nmethod: cadrl\n"
@@ -204,31 +253,43 @@ def test_validation_keeps_the_best_point_and_never_changes_training(tmp_path):
     validated.write_text(tiny % ", validation_interval: 2, validation_episodes: 6")
     train(str(plain), tmp_path / "a", log=None)
     train(str(validated), tmp_path / "b", log=None)
-    a = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=False)
-    b = torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)
+    a = torch.load(tmp_path / "a" / "checkpoints" / "last.pt", weights_only=False)
+    b = torch.load(tmp_path / "b" / "checkpoints" / "last.pt", weights_only=False)
     assert a["env_steps"] == b["env_steps"]
     assert all(torch.equal(a["model"][k], b["model"][k]) for k in a["model"])
-    assert not (tmp_path / "a" / "best.pt").exists() and not (tmp_path / "a" / "validation.csv").exists()
-    rows = _rows(tmp_path / "b" / "validation.csv")
-    assert [r["episode"] for r in rows] == ["0", "2", "4", "5"]  # imitation network, every 2, the end
+    assert not (tmp_path / "a" / "best").exists() and not _rows(tmp_path / "a" / "curve.csv")
+    rows = _rows(tmp_path / "b" / "curve.csv")  # the learned methods' curve columns
+    assert [r["updates"] for r in rows] == ["0", "2", "4", "5"]  # imitation network, every 2, the end
+    assert [int(r["agent_steps"]) for r in rows] == [2 * int(r["env_steps"]) for r in rows]
+    assert all(r["mean_return"] and r["collision_human_rate"] for r in rows)
     keys = [(float(r["success_rate"]), float(r["robot_goal_rate"]), -float(r["closest_goal_distance"]))
             for r in rows]
     best_i = max(i for i, k in enumerate(keys) if k == max(keys))  # ties go to the later point
-    assert [r["best"] for r in rows][best_i] == "1"
-    best = torch.load(tmp_path / "b" / "best.pt", weights_only=False)
-    assert best["rl_episode"] == int(rows[best_i]["episode"]) == b["best_episode"]
+    best_path = tmp_path / "b" / "best" / "policy.pt"
+    best = torch.load(best_path, weights_only=False)
+    assert best["rl_episode"] == int(rows[best_i]["updates"]) == b["best_episode"]
     assert b["best_key"] == pytest.approx(list(keys[best_i]), rel=1e-5) and b["validated"] == 5
-    # best.pt is a policy file like the last checkpoint
-    assert load_policy(tmp_path / "b" / "best.pt", make_env(action_mode="direct").cfg).name == "cadrl"
+    meta = json.loads((tmp_path / "b" / "best" / "policy.json").read_text())
+    assert (meta["selected"], meta["env_steps"], meta["selected_from_env_steps"]) == (
+        "best validation point", best["env_steps"], b["env_steps"])
+    assert meta["validation"]["success_rate"] == pytest.approx(keys[best_i][0])
+    # best/policy.pt is a policy file like the last checkpoint
+    assert load_policy(best_path, make_env(action_mode="direct").cfg).name == "cadrl"
     # a resume with a larger target validates on, without repeating a point
     train(str(validated), tmp_path / "b", episodes=6, log=None)
-    assert [r["episode"] for r in _rows(tmp_path / "b" / "validation.csv")] == ["0", "2", "4", "5", "6"]
-    # best.pt lost: restored from the checkpoint when that is the best point (a run killed between
-    # the two writes), refused when the checkpoint is past it (never silently replaced)
-    (tmp_path / "b" / "best.pt").unlink()
-    if torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)["best_episode"] == 6:
+    assert [r["updates"] for r in _rows(tmp_path / "b" / "curve.csv")] == ["0", "2", "4", "5", "6"]
+    # a curve row written after the checkpoint (a run killed between the two) is dropped on resume
+    with open(tmp_path / "b" / "curve.csv", "a") as fh:
+        fh.write("999999,0,7\n")
+    # best/policy.pt lost: restored from the checkpoint when that is the best point (a run killed
+    # between the two writes), refused when the checkpoint is past it (never silently replaced)
+    best_path.unlink()
+    last = tmp_path / "b" / "checkpoints" / "last.pt"
+    if torch.load(last, weights_only=False)["best_episode"] == 6:
         train(str(validated), tmp_path / "b", episodes=6, log=None)
-        assert torch.load(tmp_path / "b" / "best.pt", weights_only=False)["rl_episode"] == 6
+        assert torch.load(best_path, weights_only=False)["rl_episode"] == 6
+        assert json.loads((tmp_path / "b" / "best" / "policy.json").read_text())["validation"]["updates"] == 6
+        assert [r["updates"] for r in _rows(tmp_path / "b" / "curve.csv")] == ["0", "2", "4", "5", "6"]
     else:
         with pytest.raises(ValueError, match="best validation point"):
             train(str(validated), tmp_path / "b", episodes=7, log=None)
@@ -320,3 +381,104 @@ def test_privileged_demonstrator_sees_everyone_but_records_the_robots_own_view()
     np.testing.assert_array_equal(mask, own[2])  # what is recorded is the FOV view
     with pytest.raises(ValueError, match="needs the env"):
         demo.desired_velocities(strip_global(obs), env.possible_agents)
+
+
+def _migrate(argv):
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "migrate_cadrl_runs.py"
+    spec = importlib.util.spec_from_file_location("migrate_cadrl_runs", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.main(argv)
+
+
+def test_a_run_folder_of_the_old_layout_is_migrated_once_and_resumes(tmp_path, capsys):
+    """scripts/migrate_cadrl_runs.py: checkpoint.pt, best.pt and validation.csv become the common run
+    folder (bytes of the networks kept), done.json and evaluation records follow, a second run changes
+    nothing, and the trainer resumes the migrated run."""
+    import json
+    import shutil
+
+    from baselines.cadrl_train import train
+    from mrsan.run_info import file_sha256
+
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text("name: cadrl_tiny\nmethod: cadrl\n"
+                   "env: {fov_deg: 360.0, num_humans: 4, num_robots: 2, action_mode: direct, time_limit: 10.0}\n"
+                   "cadrl: {il_episodes: 2, il_epochs: 1, rl_episodes: 2, train_batches: 2, batch_size: 16,\n"
+                   "        log_interval: 1, epsilon_decay: 2, capacity: 2000, validation_interval: 1,\n"
+                   "        validation_episodes: 2}\n")
+    new = tmp_path / "new"
+    train(str(cfg), new, log=None)
+    cell = tmp_path / "sweep" / "cadrl_tiny_s0"  # the same run as a sweep cell of the old layout
+    old = cell / "train"
+    old.mkdir(parents=True)
+    shutil.copy(new / "checkpoints" / "last.pt", old / "checkpoint.pt")
+    shutil.copy(new / "best" / "policy.pt", old / "best.pt")
+    shutil.copy(new / "progress.csv", old / "progress.csv")
+    with open(old / "validation.csv", "w") as fh:
+        fh.write("episode,env_steps,wall_s,success_rate,robot_goal_rate,closest_goal_distance,collision_rate,"
+                 "timeout_rate,best\n")
+        for r in _rows(new / "curve.csv"):
+            collision = float(r["collision_human_rate"]) + float(r["collision_robot_rate"])
+            fh.write(f"{r['updates']},{r['env_steps']},{r['wall_s']},{r['success_rate']},{r['robot_goal_rate']},"
+                     f"{r['closest_goal_distance']},{collision},{r['timeout_rate']},0\n")
+    best = torch.load(old / "best.pt", weights_only=False)
+    (cell / "experiment.yaml").write_text(cfg.read_text())
+    (cell / "done.json").write_text(json.dumps({"name": "cadrl_tiny_s0", "policy": "best",
+                                                "policy_rl_episode": best["rl_episode"]}))
+    (cell / "eval").mkdir()
+    (cell / "eval" / "run.json").write_text(json.dumps({"checkpoint": str(old / "best.pt"),
+                                                        "training_budget": {"env_steps": best["env_steps"]}}))
+    sha = {name: file_sha256(old / name) for name in ("checkpoint.pt", "best.pt")}
+    with pytest.raises(ConfigError, match="migrate_cadrl_runs"):  # the trainer does not write into the old layout
+        train(str(cfg), old, log=None)
+
+    assert _migrate([str(tmp_path / "sweep"), "--check"]) == 1
+    assert _migrate([str(tmp_path / "sweep")]) == 0
+    assert not (old / "checkpoint.pt").exists() and not (old / "best.pt").exists()
+    assert file_sha256(old / "checkpoints" / "last.pt") == file_sha256(old / "final" / "policy.pt") == sha["checkpoint.pt"]
+    assert file_sha256(old / "best" / "policy.pt") == sha["best.pt"]
+    for name in ("run.json", "config.yaml", "checkpoints/last_state.json"):
+        assert (old / name).is_file(), name
+    for which in ("best", "final"):  # the metadata the trainer writes, from the same checkpoints
+        have = json.loads((old / which / "policy.json").read_text())
+        want = json.loads((new / which / "policy.json").read_text())
+        assert {k: have[k] for k in ("method", "name", "seed", "env_steps", "agent_steps", "rl_episode", "git")} == {
+            k: want[k] for k in ("method", "name", "seed", "env_steps", "agent_steps", "rl_episode", "git")}
+    assert [(r["updates"], r["env_steps"], r["agent_steps"]) for r in _rows(old / "curve.csv")] == [
+        (r["updates"], r["env_steps"], r["agent_steps"]) for r in _rows(new / "curve.csv")]
+    info = json.loads((old / "run.json").read_text())
+    assert info["finished"] and info["segments"] == [] and info["migrated"]["from"][:2] == ["checkpoint.pt", "best.pt"]
+    assert json.loads((cell / "done.json").read_text())["policy_env_steps"] == best["env_steps"]
+    assert json.loads((cell / "eval" / "run.json").read_text())["checkpoint"] == str(old / "best" / "policy.pt")
+    capsys.readouterr()
+    before = {p: p.read_bytes() for p in tmp_path.joinpath("sweep").rglob("*") if p.is_file()}
+    assert _migrate([str(tmp_path / "sweep")]) == 0 and "nothing to migrate" in capsys.readouterr().out
+    assert before == {p: p.read_bytes() for p in tmp_path.joinpath("sweep").rglob("*") if p.is_file()}
+    assert _migrate([str(tmp_path / "sweep"), "--check"]) == 0
+    train(str(cfg), old, episodes=3, log=None)  # the migrated run resumes
+    assert torch.load(old / "final" / "policy.pt", weights_only=False)["rl_episode"] == 3
+    assert [r["updates"] for r in _rows(old / "curve.csv")] == ["0", "1", "2", "3"]
+
+
+def test_the_committed_cadrl_runs_are_in_the_common_run_folder():
+    import json
+
+    from mrsan.run_folder import RunFolder
+
+    root = Path(__file__).resolve().parents[1]
+    runs = sorted(p.parent for p in root.glob("results/runs/cadrl*/**/run.json")
+                  if json.loads(p.read_text()).get("method") == "cadrl" and (p.parent / "final").is_dir())
+    assert len(runs) >= 7
+    cfg = make_env(action_mode="direct").cfg
+    for train in runs:
+        assert not (train / "checkpoint.pt").exists() and not (train / "best.pt").exists()
+        run = RunFolder(train)
+        assert run.has_checkpoint() and run.policy("final").name == "policy.pt"
+        meta = json.loads((train / "final" / "policy.json").read_text())
+        assert load_policy(run.policy("final"), cfg).training_env_steps == meta["env_steps"]
+        if run.policy("best") is not None:
+            assert json.loads((train / "best" / "policy.json").read_text())["selected"] == "best validation point"
+    assert _migrate(["--check"]) == 0  # nothing left to migrate

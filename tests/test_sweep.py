@@ -166,9 +166,9 @@ def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path):
     assert done["policy_env_steps"] == json.loads((chosen / "policy.json").read_text())["env_steps"]
     assert (tmp_path / "ship" / "samarl_tiny.zip").read_bytes() == (chosen / "policy.zip").read_bytes()
     evaluated = json.loads((folder / "eval" / "run.json").read_text())  # the evaluation read that policy
-    assert evaluated["checkpoint"] == str(chosen) and evaluated["training_seed"] == 0
+    assert evaluated["checkpoint"] == str(chosen / "policy.zip") and evaluated["training_seed"] == 0
     assert evaluated["training_budget"]["env_steps"] == done["policy_env_steps"]
-    assert _checkpoint(folder / "train", "samarl", "final") == folder / "train" / "final"  # `policy: final`
+    assert _checkpoint(folder / "train", "final") == folder / "train" / "final" / "policy.zip"  # `policy: final`
     # a run without best/ (keep_best off) is refused with what to do
     grid = tiny_grid(tmp_path / "off", methods=["samarl"], seeds=[0],
                      set={"train.env_steps": 200, "train.keep_best": False})
@@ -200,21 +200,51 @@ def test_an_interrupted_or_failed_cell_says_so_in_one_line(tmp_path, monkeypatch
     assert run.stderr.strip().splitlines()[-1].startswith("cell failed: ") and "missing_s0" in run.stderr
 
 
-def test_a_cadrl_cell_evaluates_its_best_point_or_says_what_is_missing(tmp_path):
-    from mrsan.sweep.cell import CellFailed, _cadrl_episode, _checkpoint
+CADRL_TINY = {"env": {"num_robots": 2, "num_humans": 2, "fov_deg": 360, "time_limit": 5.0, "action_mode": "direct"},
+              "cadrl": {"il_episodes": 2, "il_epochs": 1, "rl_episodes": 3, "train_batches": 2, "batch_size": 8,
+                        "log_interval": 1, "epsilon_decay": 2, "capacity": 500, "validation_interval": 2,
+                        "validation_episodes": 2}}
 
-    train_dir = tmp_path / "train"
-    train_dir.mkdir()
-    (train_dir / "checkpoint.pt").write_bytes(b"")
-    assert _checkpoint(train_dir, "cadrl", "final") == train_dir / "checkpoint.pt"
-    with pytest.raises(CellFailed, match=r"no CADRL policy best\.pt .*cadrl\.validation_interval"):
-        _checkpoint(train_dir, "cadrl", "best")
-    import torch
 
-    torch.save({"kind": "mrsan-cadrl", "rl_episode": 120, "model": {}, "cadrl_config": {}, "env_config": {}},
-               train_dir / "best.pt")
-    assert _checkpoint(train_dir, "cadrl", "best") == train_dir / "best.pt"
-    assert _cadrl_episode(train_dir, "best") == 120
+def test_a_cadrl_cell_runs_through_the_same_run_folder_as_a_learned_one(tmp_path):
+    """No CADRL branch in the sweep: its cell trains, evaluates and ships the run folder's best/policy.pt
+    (and policy.json) as a learned cell does its best/policy.zip; the report reads it alike; a
+    curriculum does not apply (its trainer takes no warm start)."""
+    from mrsan.sweep.cell import CellFailed, _checkpoint, cell_args, env_steps_done, run_cell
+    from mrsan.sweep.report import cell_row
+
+    grid = tiny_grid(tmp_path, methods=["samarl", "cadrl"], seeds=[0], configs=["tiny", "tiny3"],
+                     curriculum={"tiny3": "tiny"})
+    for config in ("tiny", "tiny3"):
+        exp = dict(CADRL_TINY, name=f"cadrl_{config}", method="cadrl")
+        (tmp_path / "configs" / f"cadrl_{config}.yaml").write_text(yaml.safe_dump(exp))
+        exp = dict(TINY, name=f"samarl_{config}", method="samarl", model={"extractor": "mlp"})
+        (tmp_path / "configs" / f"samarl_{config}.yaml").write_text(yaml.safe_dump(exp))
+    cells = {c.name: c for c in expand(load_grid(grid), grid)}
+    assert cells["samarl_tiny3_s0"].init_from == "samarl_tiny_s0" and cells["cadrl_tiny3_s0"].init_from is None
+    cell = cells["cadrl_tiny_s0"]
+    folder = tmp_path / "s" / cell.name
+    done = run_cell(cell_args(cell), str(folder), ship=str(tmp_path / "ship"))
+    train = folder / "train"
+    for name in ("run.json", "config.yaml", "curve.csv", "checkpoints/last.pt", "checkpoints/last_state.json",
+                 "best/policy.pt", "best/policy.json", "final/policy.pt", "final/policy.json"):
+        assert (train / name).is_file(), name
+    best = json.loads((train / "best" / "policy.json").read_text())
+    assert done["policy"] == "best" and done["policy_env_steps"] == best["env_steps"] > 0
+    assert done["env_steps"] == env_steps_done(folder) == json.loads((train / "run.json").read_text())["env_steps"]
+    assert (tmp_path / "ship" / "cadrl_tiny.pt").read_bytes() == (train / "best" / "policy.pt").read_bytes()
+    assert json.loads((tmp_path / "ship" / "cadrl_tiny.json").read_text()) == best
+    evaluated = json.loads((folder / "eval" / "run.json").read_text())
+    assert evaluated["checkpoint"] == str(train / "best" / "policy.pt") and evaluated["training_seed"] == 0
+    assert evaluated["training_budget"]["env_steps"] == done["policy_env_steps"]
+    row = cell_row(cell.name, {"method": "cadrl", "config": "tiny", "seed": 0}, folder)
+    assert (row["state"], row["evaluated_point"], row["segments"]) == (
+        "done", f"best: {best['env_steps']:.3g} env steps", 1)
+    assert row["train_wall_min"] is not None
+    assert _checkpoint(train, "final") == train / "final" / "policy.pt"
+    (train / "best" / "policy.pt").unlink()
+    with pytest.raises(CellFailed, match=r"no best/policy.zip or policy.pt .*cadrl\.validation_interval"):
+        _checkpoint(train, "best")
 
 
 def test_a_curriculum_cell_waits_for_its_source_and_starts_from_its_evaluated_policy(tmp_path):

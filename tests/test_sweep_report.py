@@ -26,7 +26,7 @@ def _sweep(root: Path, with_odd: bool = False) -> Path:
         "samarl_c_s0": {"method": "samarl", "config": "c", "seed": 0, "env_steps": 500000, "init_from": None},
         "cadrl_a_s0": {"method": "cadrl", "config": "a", "seed": 0, "env_steps": None, "init_from": None},
     }
-    odd = {  # a hyperparameter variant of samarl on b; a CADRL run cut mid-line; a done.json with nulls
+    odd = {  # a hyperparameter variant of samarl on b; a CADRL run whose curve is cut mid-line; a done.json with nulls
         "samarl_b_lr-1e-3_s1": {"method": "samarl", "group": "samarl[lr=1e-3]", "config": "b", "seed": 1,
                                 "env_steps": 500000, "init_from": None},
         "cadrl_b_s0": {"method": "cadrl", "config": "b", "seed": 0, "env_steps": None, "init_from": None},
@@ -45,14 +45,17 @@ def _sweep(root: Path, with_odd: bool = False) -> Path:
     _write(part / "train" / "run.json", {"wall_s": 600.0, "segments": [{}]})  # its first segment's end
     _write(root / "samarl_a_s1" / "error.txt", "cell failed: boom\n")
     _write(root / "samarl_c_s0" / "lock", f"{os.getpid()} {socket.gethostname()}\n")  # a live holder
-    cadrl = root / "cadrl_a_s0"
+    cadrl = root / "cadrl_a_s0"  # CADRL writes the same run folder: it is read as every other run
     _write(cadrl / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.05}}})
-    _write(cadrl / "done.json", {"success_rate": 0.05, "host": "vm", "policy": "best", "policy_rl_episode": 60})
-    _write(cadrl / "train" / "progress.csv", "phase,episode,env_steps,wall_s\nil,0,51170,900\nrl,600,73100,1944\n")
+    _write(cadrl / "done.json", {"success_rate": 0.05, "host": "vm", "policy": "best", "policy_env_steps": 62905})
+    _write(cadrl / "train" / "run.json", {"wall_s": 1944.0, "segments": [{}], "env_steps": 73100})
+    _write(cadrl / "train" / "checkpoints" / "last_state.json", {"env_steps": 73100, "wall_s": 1944.0})
+    _write(cadrl / "train" / "curve.csv", "env_steps,wall_s\n51170,900\n73100,1940\n")
     _write(root / "samarl_a_s1" / "train" / "checkpoints" / "last_state.json", {"env_steps": 20000, "wall_s": 60.0})
     if with_odd:
         _write(root / "samarl_b_lr-1e-3_s1" / "train" / "checkpoints" / "last_state.json", {"env_steps": 30000})
-        _write(root / "cadrl_b_s0" / "train" / "progress.csv", "phase,episode,env_steps,wall_s\nil,0,51170,900\nrl,6")
+        _write(root / "cadrl_b_s0" / "train" / "checkpoints" / "last_state.json", {"env_steps": 51170, "wall_s": 900.0})
+        _write(root / "cadrl_b_s0" / "train" / "curve.csv", "env_steps,wall_s\n51170,900\n6")
         nulls = root / "samarl_d_s0"
         _write(nulls / "eval" / "summary.json", {"metrics": {"success_rate": {"value": None}}})
         _write(nulls / "done.json", {"success_rate": None, "policy": "best", "policy_env_steps": None})
@@ -73,8 +76,8 @@ def test_every_cell_gets_its_state_point_result_and_wall_time(tmp_path):
     assert rows["samarl_b_s1"]["state"] == "pending" and rows["samarl_b_s1"]["env_steps"] is None
     assert rows["samarl_c_s0"]["state"] == "running"
     cadrl = rows["cadrl_a_s0"]
-    assert (cadrl["state"], cadrl["env_steps"], cadrl["evaluated_point"], cadrl["train_wall_min"]) == (
-        "done", 73100, "best: RL episode 60", 32.4)
+    assert (cadrl["state"], cadrl["env_steps"], cadrl["evaluated_point"], cadrl["train_wall_min"],
+            cadrl["segments"]) == ("done", 73100, "best: 6.29e+04 env steps", 32.4, 1)
 
 
 def test_status_writes_runs_md_and_csv_and_trains_nothing(tmp_path, capsys):
@@ -116,7 +119,8 @@ def test_every_committed_grid_file_expands_into_valid_cell_experiments(grid_file
 def test_variants_cut_lines_and_nulls_are_reported_not_crashed_on(tmp_path):
     root = _sweep(tmp_path, with_odd=True)
     rows = {r["cell"]: r for r in runs_report(root)}
-    assert rows["cadrl_b_s0"]["train_wall_min"] == 15.0  # the last whole row of a log cut mid-line
+    cut = rows["cadrl_b_s0"]  # the checkpoint's state, not a curve line cut short
+    assert (cut["state"], cut["env_steps"], cut["train_wall_min"]) == ("part-way", 51170, 15.0)
     assert (rows["samarl_d_s0"]["state"], rows["samarl_d_s0"]["evaluated_point"],
             rows["samarl_d_s0"]["test_success_pct"]) == ("done", None, None)
     _, _, text = write_report(root)

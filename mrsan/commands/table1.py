@@ -107,9 +107,16 @@ def parse_overrides(items: list[str]) -> dict[tuple[str, str], str]:
 
 
 def method_kind(method: str) -> str:
-    """Which code decides a row's numbers (``mrsan.run_info.RESULT_CODE_BY_KIND``)."""
-    stem = METHODS.get(method)
-    return "orca" if stem is None else "cadrl" if stem == "cadrl" else "learned"
+    """Which code decides a row's numbers (``mrsan.run_info.RESULT_CODE_BY_KIND``): the kind whose
+    hashed sources hold the module of the method's registry loader."""
+    from mrsan.eval import registry
+    from mrsan.run_info import RESULT_CODE_BY_KIND
+
+    source = str(registry.get(method).loader).partition(":")[0].replace(".", "/") + ".py"
+    kinds = [kind for kind, files in RESULT_CODE_BY_KIND.items() if source in files]
+    if len(kinds) != 1:
+        raise ValueError(f"{method}: its loader {source} is in {len(kinds)} kinds of result code, not one")
+    return kinds[0]
 
 
 def cell_key(method: str, config_file: Path, episodes: int, checkpoint: Path | None) -> dict:
@@ -157,11 +164,15 @@ def cached(folder: Path, key: dict) -> bool:
 
 
 def checkpoint_file(path: str | Path) -> Path:
-    """A checkpoint file, or the policy file of a run folder."""
+    """A checkpoint file, or the policy file of a run folder (its ``final/``) or of its ``final/``
+    or ``best/`` folder."""
     from mrsan.marl.checkpoint import resolve_checkpoint
+    from mrsan.run_folder import policy_file
 
     p = Path(path)
-    return p if p.is_file() else resolve_checkpoint(p)
+    if p.is_file():
+        return p
+    return policy_file(p / "final") or policy_file(p) or resolve_checkpoint(p)
 
 
 def run(args: argparse.Namespace) -> int:

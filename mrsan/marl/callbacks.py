@@ -8,9 +8,7 @@ parameters have been trained on every env step counted so far.
 
 from __future__ import annotations
 
-import csv
 import json
-import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -22,13 +20,9 @@ from tqdm.auto import tqdm
 
 from mrsan.env.config import EnvConfig
 from mrsan.marl.validation import run_validation
+from mrsan.run_folder import CURVE_FIELDS, CurveWriter  # noqa: F401 (re-exported: the curve every trainer writes)
 from mrsan.run_info import write_json
 
-CURVE_FIELDS = ("env_steps", "agent_steps", "updates", "wall_s", "success_rate",
-                "collision_human_rate", "collision_robot_rate", "timeout_rate", "mean_return",
-                "mean_time_success", "train_success_rate", "robot_goal_rate", "closest_goal_distance",
-                "final_goal_distance", "discomfort_fraction", "policy_std", "approx_kl", "clip_fraction",
-                "explained_variance", "active_fraction")
 #: statistics of the latest PPO update copied into the curve (MAPPO.last_update key -> column)
 UPDATE_FIELDS = {"std": "policy_std", "approx_kl": "approx_kl", "clip_fraction": "clip_fraction",
                  "explained_variance": "explained_variance", "active_fraction": "active_fraction"}
@@ -58,33 +52,6 @@ class TrainingState:
     @classmethod
     def load(cls, path: Path) -> "TrainingState":
         return cls(**json.loads(Path(path).read_text()))
-
-
-class CurveWriter:
-    """Append-only ``curve.csv``; on resume, rows past the checkpoint are dropped first."""
-
-    def __init__(self, path: Path, keep_until_env_steps: int | None = None):
-        self.path = Path(path)
-        if keep_until_env_steps is not None and self.path.exists():
-            with self.path.open() as fh:
-                rows = [r for r in csv.DictReader(fh) if int(float(r["env_steps"])) <= keep_until_env_steps]
-            self._rewrite(rows)
-        elif not self.path.exists() or keep_until_env_steps is None:
-            self._rewrite([])
-
-    def _rewrite(self, rows) -> None:
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, CURVE_FIELDS)
-            w.writeheader()
-            w.writerows(rows)
-        os.replace(tmp, self.path)
-
-    def append(self, row: dict) -> None:
-        with self.path.open("a", newline="") as fh:
-            csv.DictWriter(fh, CURVE_FIELDS).writerow({k: row.get(k, "") for k in CURVE_FIELDS})
-            fh.flush()
-            os.fsync(fh.fileno())
 
 
 class EnvStepCallback(BaseCallback):

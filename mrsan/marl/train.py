@@ -6,7 +6,7 @@ again on the same ``out_dir`` resumes from the last checkpoint (model, optimizer
 VecNormalize statistics, counters) and the curve continues. The run folder keeps the
 resolved config, the git hash and the command line of every segment.
 
-Layout of a run folder::
+Layout of a run folder (the layout every trainer writes, CADRL's too: :mod:`mrsan.run_folder`)::
 
     config.yaml          resolved experiment (env + model + ppo + train)
     run.json             method, git hash, command line of each segment, budget
@@ -36,10 +36,9 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
 
-from mrsan.commands.stored_paths import stored_path, stored_provenance
 from mrsan.experiment import Experiment
-from mrsan.marl.callbacks import (BestPolicyKeeper, CheckpointCallback, CurveWriter, EnvStepCallback,
-                                  ProgressBarCallback, TrainingState, ValidationCallback)
+from mrsan.marl.callbacks import (BestPolicyKeeper, CheckpointCallback, EnvStepCallback, ProgressBarCallback,
+                                  TrainingState, ValidationCallback)
 from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.compiled import compile_extractors
@@ -49,6 +48,8 @@ from mrsan.marl.validation import validation_seeds
 from mrsan.marl.vec_factory import make_vec_env
 from mrsan.marl.warm_start import init_actor_from
 from mrsan.models import get_extractor_class
+from mrsan.run_folder import (CurveWriter, RunFolder, finish_run, jsonable, record_segment,
+                              refuse_other_run)
 from mrsan.run_info import provenance, write_atomic, write_json
 from mrsan.typed_config import ConfigError, from_mapping, to_dict
 
@@ -94,21 +95,14 @@ def resolved_config(exp: Experiment, method: LearnedMethod) -> dict:
             "ppo": to_dict(method.ppo), "train": to_dict(method.train)}
 
 
-class _Run:
-    """Paths of one run folder."""
+class _Run(RunFolder):
+    """Paths of one run folder (:class:`mrsan.run_folder.RunFolder`) and of its SB3 checkpoint."""
 
     def __init__(self, out: Path):
-        self.out = out
-        self.ckpt = out / "checkpoints"
+        super().__init__(out)
         self.model = self.ckpt / "last.zip"
         self.vecnorm = self.ckpt / "last_vecnormalize.pkl"
-        self.state = self.ckpt / "last_state.json"
         self.demonstrations = self.ckpt / "demonstrations.npz"  # ppo.bc_coef's data, for resuming
-        self.curve = out / "curve.csv"
-        self.config = out / "config.yaml"
-        self.run_json = out / "run.json"
-        self.final = out / "final"
-        self.best = out / "best"
 
     def has_checkpoint(self) -> bool:
         return self.model.exists() and self.state.exists()
@@ -127,12 +121,7 @@ def check_run_folder(run: _Run, resolved: dict, resuming: bool) -> None:
     refused outright.
     """
     if not resuming:
-        existing = [p.name for p in (run.curve, run.run_json, run.config, run.final) if p.exists()]
-        never_checkpointed = (not run.final.exists() and _curve_rows(run.curve) <= 1
-                              and not (run.run_json.exists() and json.loads(run.run_json.read_text()).get("finished")))
-        if existing and not never_checkpointed:  # a run killed before its first checkpoint holds nothing to keep
-            raise ConfigError(f"{run.out} already holds a run ({', '.join(existing)}) without a resumable "
-                              "checkpoint; choose another --out (nothing was changed)")
+        refuse_other_run(run)
         return
     saved = with_added_keys(yaml.safe_load(run.config.read_text())) if run.config.exists() else {}
     changed = [f"{k}" for k in ("env", "model", "ppo") if saved.get(k) != resolved[k]]
@@ -353,15 +342,8 @@ def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> tuple[dict | Non
 def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: TrainingState, warm_start: dict | None,
                     imitation: dict | None = None) -> dict:
     """Append this segment's provenance (git hash, command line, start) to run.json."""
-    info = json.loads(run.run_json.read_text()) if run.run_json.exists() else {"segments": []}
-    info.update(method=exp.method, name=exp.name, budget_env_steps=tc.env_steps, config=stored_path(exp.path))
-    info["segments"].append(dict(stored_provenance(), start_env_steps=state.env_steps))
-    if warm_start is not None:
-        info["init_actor_from"] = warm_start
-    if imitation is not None:
-        info["imitation"] = imitation
-    write_json(run.run_json, info)
-    return info
+    return record_segment(run, exp, budget_env_steps=tc.env_steps, start_env_steps=state.env_steps,
+                          init_actor_from=warm_start, imitation=imitation)
 
 
 def _policy_metadata(exp: Experiment, resolved: dict, tc: TrainConfig, state: TrainingState, started_from: dict | None):
@@ -378,7 +360,7 @@ def _best_policy_keeper(run: _Run, model: MAPPO, state: TrainingState, save, pol
     """``train.keep_best``: exports the policy of each new best validation point to ``best/``."""
     export_best = lambda row: export_policy(  # noqa: E731
         model.policy, run.best / POLICY_FILE,
-        policy_meta() | {"selected": "best validation point", "validation": _jsonable(row)})
+        policy_meta() | {"selected": "best validation point", "validation": jsonable(row)})
     keeper = BestPolicyKeeper(state, save, export_best)
     if resuming:
         keeper.reconcile(_exported_env_steps(run.best), _curve_row(run.curve, state.best_env_steps))
@@ -394,10 +376,7 @@ def _export(run: _Run, model: MAPPO, state: TrainingState, exp: Experiment, poli
     if kept_best and (run.best / "policy.json").is_file():  # the run it was selected from
         best_meta = json.loads((run.best / "policy.json").read_text())
         write_json(run.best / "policy.json", best_meta | {"selected_from_env_steps": state.env_steps})
-    info = json.loads(run.run_json.read_text())
-    info.update(finished=True, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
-                wall_s=round(state.wall_s, 1), env_steps_per_s=state.env_steps / max(state.wall_s, 1e-9))
-    write_json(run.run_json, info)
+    finish_run(run, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots, wall_s=state.wall_s)
 
 
 def _exported_env_steps(best_dir: Path) -> int | None:
@@ -415,23 +394,6 @@ def _curve_row(path: Path, env_steps: int | None) -> dict | None:
     with path.open() as fh:
         rows = [r for r in csv.DictReader(fh) if int(float(r["env_steps"])) == env_steps]
     return rows[-1] if rows else None
-
-
-def _jsonable(row: dict) -> dict:
-    """A curve row with numbers as numbers (rows read back from curve.csv hold strings)."""
-    out = {}
-    for k, v in row.items():
-        try:
-            x = float(v) if v not in ("", None) else None
-        except (TypeError, ValueError):
-            out[k] = v
-            continue
-        out[k] = None if x is None or not math.isfinite(x) else x
-    return out
-
-
-def _curve_rows(path: Path) -> int:
-    return max(len(path.read_text().strip().splitlines()) - 1, 0) if path.exists() else 0
 
 
 def curve_has(path: Path, env_steps: int) -> bool:

@@ -7,7 +7,8 @@ disk and a killed driver loses nothing::
                       path these files store, relative to the repository: mrsan.commands.stored_paths)
     experiment.yaml   the resolved experiment file the trainer reads (a curriculum cell's names the
                       policy of its source cell in train.init_actor_from)
-    train/            the ``mrsan train`` run folder (checkpoints, curve.csv, final/ and best/policy.zip)
+    train/            the ``mrsan train`` run folder, the same for every trainer (mrsan.run_folder: run.json,
+                      curve.csv, checkpoints/, final/ and best/ with policy.zip or policy.pt and policy.json)
     eval/             the ``mrsan eval`` folder on the test suite (episodes.csv, summary.json)
     done.json         written last, when the evaluation has finished: the cell is done
     lock              pid and host of the process running the cell (stale when that pid is gone)
@@ -37,6 +38,7 @@ from typing import Any
 
 from mrsan.cli import INTERRUPTED
 from mrsan.commands.stored_paths import resolve_stored, stored_path, strip_checkout
+from mrsan.run_folder import POLICY_FILES, POLICY_META, RunFolder
 from mrsan.run_info import write_json
 from mrsan.sweep.grid import Cell, write_cell
 
@@ -58,18 +60,17 @@ def is_done(folder: Path) -> bool:
 def env_steps_done(folder: Path) -> int:
     """Environment steps trained so far (from the run's state file or its curve; 0 if none)."""
     best = 0
-    state = folder / "train" / "checkpoints" / "last_state.json"
+    run = RunFolder(folder / "train")
     try:
-        best = int(json.loads(state.read_text()).get("env_steps", 0))
+        best = int(json.loads(run.state.read_text()).get("env_steps", 0))
     except (OSError, ValueError, TypeError):
         pass
-    for name in ("curve.csv", "progress.csv"):  # learned runs' curve; CADRL's progress log
-        try:
-            lines = (folder / "train" / name).read_text().strip().splitlines()
-            col = lines[0].split(",").index("env_steps")
-            best = max(best, int(float(lines[-1].split(",")[col])))
-        except (OSError, IndexError, ValueError):
-            pass
+    try:
+        lines = run.curve.read_text().strip().splitlines()
+        col = lines[0].split(",").index("env_steps")
+        best = max(best, int(float(lines[-1].split(",")[col])))
+    except (OSError, IndexError, ValueError):
+        pass
     return best
 
 
@@ -278,14 +279,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if cell.init_from and not is_done(out.parent / cell.init_from):
             raise CellFailed(f"{cell.name} starts from the policy of {cell.init_from}, which is not done yet")
-        _set_aside_unresumable(out / "train", cell.method)
+        _set_aside_unresumable(out / "train")
         train = ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
                  "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
         if _interrupted(cli(train), train, cell):
             return INTERRUPTED
         (out / "eval" / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
         evaluate = ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
-                    str(_checkpoint(out / "train", cell.method, cell.policy)), "--episodes", str(cell.eval_episodes),
+                    str(_checkpoint(out / "train", cell.policy)), "--episodes", str(cell.eval_episodes),
                     "--workers", "1", "--out", str(out / "eval")]
         if _interrupted(cli(evaluate), evaluate, cell):
             return INTERRUPTED
@@ -293,11 +294,8 @@ def main(argv: list[str] | None = None) -> int:
         done = {"name": cell.name, "success_rate": summary["metrics"]["success_rate"]["value"],
                 "env_steps": env_steps_done(out), "wall_s": round(time.time() - started, 1),
                 "host": socket.gethostname()}
-        if cell.method != "cadrl":
-            meta = json.loads((_checkpoint(out / "train", cell.method, cell.policy) / "policy.json").read_text())
-            done.update(policy=cell.policy, policy_env_steps=meta["env_steps"])
-        else:
-            done.update(policy=cell.policy, policy_rl_episode=_cadrl_episode(out / "train", cell.policy))
+        meta = json.loads(_checkpoint(out / "train", cell.policy).with_name(POLICY_META).read_text())
+        done.update(policy=cell.policy, policy_env_steps=meta["env_steps"])
         if args.ship:
             done["shipped"] = ship_policy(cell, out, Path(args.ship))
         write_json(out / DONE_FILE, done)
@@ -318,43 +316,28 @@ def _interrupted(status: int, command: list[str], cell: Cell) -> bool:
     return False
 
 
-def _set_aside_unresumable(train_dir: Path, method: str) -> None:
-    """A learned run killed hard (SIGKILL, out of memory) after writing curve rows but before its
-    first checkpoint cannot resume, and ``mrsan train`` rightly refuses to overwrite it. In a
-    sweep the cell starts over: the old folder is renamed ``train.unresumable-<time>``, not deleted."""
-    if method == "cadrl" or not train_dir.is_dir():
+def _set_aside_unresumable(train_dir: Path) -> None:
+    """A run killed hard (SIGKILL, out of memory) after writing curve rows but before its first
+    checkpoint cannot resume, and ``mrsan train`` rightly refuses to overwrite it. In a sweep the
+    cell starts over: the old folder is renamed ``train.unresumable-<time>``, not deleted."""
+    if not train_dir.is_dir():
         return
-    resumable = (train_dir / "checkpoints" / "last.zip").is_file() and (
-        train_dir / "checkpoints" / "last_state.json").is_file()
-    if resumable or (train_dir / "final").is_dir() or not (train_dir / "curve.csv").is_file():
+    run = RunFolder(train_dir)
+    if run.has_checkpoint() or run.final.is_dir() or not run.curve.is_file():
         return
     aside = train_dir.with_name(f"train.unresumable-{time.strftime('%Y%m%d-%H%M%S')}")
     train_dir.rename(aside)
     print(f"{train_dir} had no resumable checkpoint; kept as {aside.name}, training starts over", flush=True)
 
 
-def _checkpoint(train_dir: Path, method: str, policy: str = "final") -> Path:
-    """The trained policy of a run folder: CADRL's ``best.pt`` or last ``checkpoint.pt``; a learned
-    run's ``best/`` or ``final/``."""
-    if method != "cadrl":
-        folder = train_dir / policy
-        if not (folder / "policy.zip").is_file():
-            raise CellFailed(f"{train_dir} has no {policy}/policy.zip (a run trained before train.keep_best "
-                             "has no best/: retrain it, or set `policy: final` in the grid file)")
-        return folder
-    path = train_dir / ("best.pt" if policy == "best" else "checkpoint.pt")
-    if not path.is_file():
-        hint = (" (CADRL keeps a best point only with cadrl.validation_interval > 0 in its experiment file; "
-                "or set `policy: final` in the grid file)" if policy == "best" else "")
-        raise CellFailed(f"{train_dir} has no CADRL policy {path.name} after training{hint}")
+def _checkpoint(train_dir: Path, policy: str = "final") -> Path:
+    """The policy file of a run folder's ``best/`` or ``final/`` (``policy.zip`` or ``policy.pt``)."""
+    path = RunFolder(train_dir).policy(policy)
+    if path is None:
+        raise CellFailed(f"{train_dir} has no {policy}/{' or '.join(POLICY_FILES)} after training (a best point "
+                         "needs validation: train.keep_best, cadrl.validation_interval > 0; or set `policy: final` "
+                         "in the grid file)")
     return path
-
-
-def _cadrl_episode(train_dir: Path, policy: str) -> int:
-    """The RL episode of a CADRL run's evaluated network (0: the imitation network)."""
-    from baselines.cadrl import read_checkpoint
-
-    return int(read_checkpoint(_checkpoint(train_dir, "cadrl", policy))["rl_episode"])
 
 
 def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
@@ -364,15 +347,10 @@ def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
     stem = METHODS.get(cell.method) or cell.method.replace("-", "_")
     suffix = "" if cell.seed == 0 else f"_s{cell.seed}"
     ship.mkdir(parents=True, exist_ok=True)
-    if cell.method == "cadrl":
-        src = _checkpoint(folder / "train", "cadrl", cell.policy)
-        dst = ship / f"{stem}_{cell.config}{suffix}.pt"
-        shutil.copy2(src, dst)
-    else:
-        src = _checkpoint(folder / "train", cell.method, cell.policy) / "policy.zip"
-        dst = ship / f"{stem}_{cell.config}{suffix}.zip"
-        shutil.copy2(src, dst)
-        shutil.copy2(src.with_suffix(".json"), dst.with_suffix(".json"))
+    src = _checkpoint(folder / "train", cell.policy)
+    dst = ship / f"{stem}_{cell.config}{suffix}{src.suffix}"
+    shutil.copy2(src, dst)
+    shutil.copy2(src.with_name(POLICY_META), dst.with_suffix(".json"))
     return stored_path(dst)
 
 

@@ -12,14 +12,15 @@ A grid file names::
     set: {ppo.n_epochs: 5}            # SECTION.KEY: value for every cell
     grid: {ppo.minibatches: [4, 8]}   # SECTION.KEY: [values]: one cell per combination
     ship: results/checkpoints         # optional (relative to the repository): copy each finished policy there, named as
-                                      #   mrsan table1 expects (<file>_<config>[_s<K>].zip)
+                                      #   mrsan table1 expects (<file>_<config>[_s<K>].zip or .pt, with its .json)
     policy: best                      # learned cells: evaluate and ship the policy of the best validation
                                       #   point (train/best/, the default) or the last one (final)
     curriculum: {fov90_h10_r5: fov90_h10_r3}   # optional: these configurations' cells start their actor
                                       #   (train.init_actor_from) from the evaluated policy of the cell of the
                                       #   same method, seed and variant on the source configuration, which
                                       #   runs first (a source may start from another: a chain, never a
-                                      #   cycle); curriculum_set: {SECTION.KEY: value} applies to them only
+                                      #   cycle); curriculum_set: {SECTION.KEY: value} applies to them only;
+                                      #   methods whose trainer takes no warm start (CADRL) train from scratch
 
 Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
 folder ``<sweep>/<cell name>/``; :func:`expand` lists the cells (the first seed of every
@@ -35,6 +36,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
+from mrsan.commands.train import trainer
 from mrsan.typed_config import ConfigError, from_mapping, load_yaml
 from mrsan.run_info import repository_root, write_atomic
 
@@ -209,7 +211,7 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
                 section, name = _split_key(key, "grid")
                 overrides.setdefault(section, {})[name] = value
             tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
-            source = grid.curriculum.get(config) if method != "cadrl" else None
+            source = grid.curriculum.get(config) if trainer(method).warm_starts else None
             budget = grid.budgets.get(config, grid.env_steps)
             cells.append(Cell(f"{method}_{config}{tag}_s{seed}", method, config, int(seed), variant,
                               experiment, overrides, budget, grid.eval_episodes, grid.policy,

@@ -6,7 +6,8 @@ seed (test success and training minutes, or how far the run is), then one row pe
 ``sweep.json`` with everything known about it, done or not, read from what
 the cell left on disk — ``done.json`` (test success, evaluated point, the evaluating host), the training run's
 ``run.json`` (wall seconds summed over its resumed segments) or, part-way, its last
-checkpoint's state, CADRL's ``progress.csv``, and the env steps trained so far.
+checkpoint's state, and the env steps trained so far: the run folder every trainer writes
+(``mrsan.run_folder``), so every method is read alike.
 Nothing is trained or evaluated.
 """
 
@@ -17,38 +18,15 @@ import json
 from pathlib import Path
 from typing import Any
 
+from mrsan.run_folder import RunFolder, read_json
 from mrsan.sweep.cell import DONE_FILE, ERROR_FILE, env_steps_done, holder, is_done
 
 COLUMNS = ("cell", "method", "config", "seed", "state", "starts_from", "env_steps", "budget",
            "evaluated_point", "test_success_pct", "train_wall_min", "segments", "eval_host")
 
 
-def _json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
-    return data if isinstance(data, dict) else {}
-
-
 def _number(value: Any) -> float | None:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
-
-
-def _cadrl_wall_s(train: Path) -> float | None:
-    """CADRL's wall seconds so far: the last row of its progress log whose ``wall_s`` parses
-    (cumulative over resumes; a run being written may have left its last line cut short)."""
-    try:
-        with (train / "progress.csv").open(newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError:
-        return None
-    for row in reversed(rows):
-        try:
-            return float(row.get("wall_s"))
-        except (TypeError, ValueError):
-            continue
-    return None
 
 
 STATES = ("done", "running", "part-way", "pending", "failed")
@@ -67,20 +45,15 @@ def _state(folder: Path, env_steps: int) -> str:
 def cell_row(name: str, cell: dict[str, Any], folder: Path) -> dict[str, Any]:
     """One cell's row (see COLUMNS); missing facts are None."""
     env_steps = env_steps_done(folder)
-    done = _json(folder / DONE_FILE)
-    run = _json(folder / "train" / "run.json")
+    done = read_json(folder / DONE_FILE)
+    train = RunFolder(folder / "train")
+    run = read_json(train.run_json)
     segments = run.get("segments") or []
-    if cell.get("method") == "cadrl":
-        wall_s = _cadrl_wall_s(folder / "train")
-        episode = _number(done.get("policy_rl_episode"))
-        point = None if episode is None else f"RL episode {int(episode)}"
-    else:  # cumulative in both: run.json at the end of a segment, last_state.json at each checkpoint
-        walls = [w for w in (_number(run.get("wall_s")),
-                             _number(_json(folder / "train" / "checkpoints" / "last_state.json").get("wall_s")))
-                 if w is not None]
-        wall_s = max(walls) if walls else None
-        steps = _number(done.get("policy_env_steps"))
-        point = None if steps is None else f"{steps:.3g} env steps"
+    # cumulative in both: run.json at the end of a segment, last_state.json at each checkpoint
+    walls = [w for w in (_number(run.get("wall_s")), _number(read_json(train.state).get("wall_s"))) if w is not None]
+    wall_s = max(walls) if walls else None
+    steps = _number(done.get("policy_env_steps"))
+    point = None if steps is None else f"{steps:.3g} env steps"
     if point is not None and done.get("policy"):
         point = f"{done['policy']}: {point}"
     success = _number(done.get("success_rate"))
