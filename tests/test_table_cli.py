@@ -85,8 +85,7 @@ def test_the_shipped_table_is_never_overwritten_unless_asked(evals, tmp_path, mo
     assert cli.main(["table", str(evals["orca"]), "--out", str(fake / "table1"), "--overwrite-shipped"]) == 0
     assert (fake / "table1.md").is_file()
     (fake / "table1.md").unlink()
-    # `mrsan table1` calls `mrsan table ... --out results/table1` in-process: allowed, in the paper's grid
-    scope = {"__name__": table_cmd.SHIPPED_WRITER, "cli": cli}
-    exec(f"rc = cli.main(['table', {str(evals['orca'])!r}, '--out', {str(fake / 'table1')!r}])", scope)
-    assert scope["rc"] == 0 and "| SAMARL | not trained yet / 93 |" in (fake / "table1.md").read_text()
+    # `mrsan table1` calls `mrsan table ... --out results/table1 --paper-grid --overwrite-shipped`
+    rc = cli.main(["table", str(evals["orca"]), "--out", str(fake / "table1"), "--paper-grid", "--overwrite-shipped"])
+    assert rc == 0 and "| SAMARL | not trained yet / 93 |" in (fake / "table1.md").read_text()
     assert Path(shipped[0]).exists() and [p.read_bytes() if p.exists() else None for p in shipped] == before

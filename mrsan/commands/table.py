@@ -24,8 +24,6 @@ import sys
 from pathlib import Path
 
 SHIPPED_SUFFIXES = (".md", ".csv", ".tex")
-#: the module whose ``mrsan table`` call writes the shipped table (``mrsan table1``)
-SHIPPED_WRITER = "mrsan.commands.table1"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -75,19 +73,6 @@ def shipped_table_paths() -> list[Path]:
     return [repository_root() / "results" / f"table1{suffix}" for suffix in SHIPPED_SUFFIXES]
 
 
-def called_by_table1() -> bool:
-    """Whether this ``mrsan table`` runs inside ``mrsan table1``, which calls it in-process
-    (``mrsan table DIR... --out results/table1``) to write the shipped table in the paper's
-    grid. Flags passed by ``mrsan table1`` (``--overwrite-shipped --paper-grid``) would say so
-    more plainly; until it passes them, this looks at the calling frames."""
-    frame = sys._getframe(1)
-    while frame is not None:
-        if frame.f_globals.get("__name__") == SHIPPED_WRITER:
-            return True
-        frame = frame.f_back
-    return False
-
-
 def check_not_shipped(out_stem: str, allowed: bool) -> None:
     """A one-line error if ``OUT_STEM.{md,csv,tex}`` would replace the shipped table."""
     stem = Path(out_stem).expanduser()
@@ -109,10 +94,9 @@ def run(args: argparse.Namespace) -> int:
         out = str(Path(sweeps[0]) / "table")
     if out is not None and Path(out).suffix in SHIPPED_SUFFIXES:  # --out t.md: the stem t
         out = str(Path(out).with_suffix(""))
-    by_table1 = called_by_table1()  # Table I itself: the paper's grid, into the shipped table
-    paper_grid = args.paper_grid or by_table1
+    paper_grid = args.paper_grid  # `mrsan table1` passes it, with --overwrite-shipped
     if out is not None:
-        check_not_shipped(out, args.overwrite_shipped or by_table1)
+        check_not_shipped(out, args.overwrite_shipped)
     for note in notes:
         print(note, file=sys.stdout if out is not None else sys.stderr)  # stdout: the table alone
     if not folders:

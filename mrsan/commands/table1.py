@@ -235,4 +235,5 @@ def run(args: argparse.Namespace) -> int:
                 cells.append(folder)
     if not cells:
         raise ValueError("nothing was evaluated")
-    return cli(["table", *map(str, cells), "--out", args.out])
+    # the shipped table's writer: the paper's grid, and results/table1.* may be replaced
+    return cli(["table", *map(str, cells), "--out", args.out, "--paper-grid", "--overwrite-shipped"])
