@@ -191,6 +191,15 @@ study-90: install
 	$(S90) --seeds 1 --label gamma995 --set env.gamma=0.995 \
 	  --set train.init_actor_from=results/runs/table1/samarl_fov360_h5_r1_s0/train/best
 	$(S90) --seeds 2 --label bc-dagger $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 --set train.imitate_dagger=2
+	$(S90) --seeds 1 --label bc-dagger-bc1-adamfix $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 \
+	  --set train.imitate_dagger=2 --set ppo.bc_coef=1.0
+	$(S90) --seeds 1 --label bc-dagger5-bc1 $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 \
+	  --set train.imitate_dagger=5 --set ppo.bc_coef=1.0
+	@[ -f $(ST90)/bc-dagger5-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/run
+	@[ -f $(ST90)/bc-dagger5-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
+	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/eval_final
+	@[ -f $(ST90)/bc-dagger5-only/behaviour.json ] || $(BIN)/mrsan diagnose behaviour --method samarl --episodes 500 \
+	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/behaviour.json
 	@[ -f $(ST90)/bc-dagger-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/run
 	@[ -f $(ST90)/bc-dagger-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger-only/run/final --config $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/eval_final
