@@ -17,7 +17,7 @@ def _mrsan(cwd, *args):
 
 
 @pytest.mark.parametrize("what,extra", [("env", ["--seconds", "0.02"]),
-                                        ("train", ["--env-steps", "100", "--backends", "native"])])
+                                        ("train", ["--env-steps", "100", "--backends", "native", "--cases", "mlp,samarl"])])
 def test_bench_json_is_only_json_and_writes_nothing_unless_asked(tmp_path, what, extra):
     tracked = ROOT / "results" / "bench" / f"{what}.json"
     before = tracked.read_bytes() if tracked.exists() else None

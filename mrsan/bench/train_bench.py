@@ -72,6 +72,10 @@ def run_train_bench(args: argparse.Namespace) -> int:
     backends = [b for b in (getattr(args, "backends", None) or "supersuit,native").split(",") if b]
     threads = int(getattr(args, "threads", None) or 1)
     compiled = bool(getattr(args, "compile", False))
+    cases = [c for c in (getattr(args, "cases", None) or ",".join(CASES)).split(",") if c]
+    unknown = [c for c in cases if c not in CASES]
+    if unknown:
+        raise ValueError(f"--cases: {unknown[0]!r} is not a case; choose from {', '.join(CASES)}")
     status = sys.stderr if getattr(args, "json", False) else sys.stdout  # --json: stdout is JSON only
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
                "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads,
@@ -80,7 +84,7 @@ def run_train_bench(args: argparse.Namespace) -> int:
         tmp = Path(tmp)
         for backend in backends:
             rates = {}
-            for case in CASES:
+            for case in cases:
                 exp = _experiment(case, env_steps, backend, threads, tmp, compiled)
                 out = train(exp, tmp / f"run_{case}_{backend}", progress_bar=False)
                 info = json.loads((out / "run.json").read_text())
@@ -100,7 +104,7 @@ def run_train_bench(args: argparse.Namespace) -> int:
                       flush=True, file=status)
             for r in results["runs"]:
                 if r["backend"] == backend:
-                    r["ratio_to_mlp"] = r["env_steps_per_s"] / rates["mlp"]
+                    r["ratio_to_mlp"] = r["env_steps_per_s"] / rates["mlp"] if "mlp" in rates else None
     if getattr(args, "json", False):
         print(json.dumps(results, indent=2))
     if getattr(args, "out", None):
