@@ -9,10 +9,10 @@ env:
   num_humans: 10
   num_robots: 3
 model:
-  extractor: st_transformer
-  centralized_critic: true
-  # The critic reads the joint state and the robot's own view through an ST-transformer of its
-  # own (README, Interpretations: "A centralized critic that also reads the robot's own view").
+  # The rest of the model is what `method: samarl` picks (ST-transformer actor, centralized
+  # critic; mrsan/table1_definition.py). On Table I's columns the critic also reads the robot's
+  # own view through an ST-transformer of its own (README, Interpretations: "A centralized
+  # critic that also reads the robot's own view").
   critic_kwargs: {local_extractor: st_transformer}
 train:
   env_steps: 10000000

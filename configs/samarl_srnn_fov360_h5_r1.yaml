@@ -1,15 +1,13 @@
 # SAMARL-SRNN on the first stage of the 90° columns' curriculum (`mrsan bench learn`'s S1: one robot,
 # 5 humans, 360°; configs/sweeps/table1.yaml): 1e5 env steps, validated every 1e4. Its policy
 # starts the actor of the method's 90° 10&3 cell (README, "Interpretations": curriculum).
+# The model is what the method name picks (mrsan/table1_definition.py).
 name: samarl_srnn_fov360_h5_r1
 method: samarl-srnn
 env:
   fov_deg: 360
   num_humans: 5
   num_robots: 1
-model:
-  extractor: srnn
-  centralized_critic: true
 train:
   env_steps: 100000
   eval_every_env_steps: 10000

@@ -1,15 +1,13 @@
 # SAMARL-SRNN: DS-RNN structural RNN actor, MAPPO with a centralized critic.
 # Table I column: FOV 90 deg, 10 humans & 3 robots. PPO settings: the `default`
 # preset of mrsan/marl/train_config.py (`ppo: {preset: paper}` gives the paper's exact
-# MAPPO settings); only what differs from them is written here.
+# MAPPO settings); only what differs from them is written here. The model
+# is what the method name picks (mrsan/table1_definition.py).
 name: samarl_srnn_fov90_h10_r3
 method: samarl-srnn
 env:
   fov_deg: 90
   num_humans: 10
   num_robots: 3
-model:
-  extractor: srnn
-  centralized_critic: true
 train:
   env_steps: 10000000

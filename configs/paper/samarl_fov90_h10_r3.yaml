@@ -8,9 +8,7 @@ env:
   fov_deg: 90
   num_humans: 10
   num_robots: 3
-model:
-  extractor: st_transformer
-  centralized_critic: true
+model:                  # the rest: what `method: samarl` picks (mrsan/table1_definition.py)
   action_mean: linear   # SB3's Gaussian head, as the paper's code (the toolkit bounds the mean)
 ppo:
   preset: paper

@@ -34,7 +34,10 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from mrsan.env.config import TABLE1_SETTINGS
 from mrsan.run_info import provenance, write_json
+from mrsan.table1_definition import (CURRICULUM_ENV_STEPS, CURRICULUM_EVAL_EVERY, CURRICULUM_STAGE, ENV_STEPS,
+                                     LEARNED, method_model)
 from mrsan.typed_config import ConfigError
 
 
@@ -47,20 +50,20 @@ class Stage:
     eval_every: int
 
 
-#: The ladder (issue 7): from one robot in a light crowd to Table I's hardest columns.
+#: The ladder (issue 7): from one robot in a light crowd to Table I's hardest columns. S1 is
+#: Table I's curriculum stage, S3 and S4 its 90° columns, at the table's budget
+#: (mrsan/table1_definition.py); S2 is the benchmark's own.
 STAGES: dict[str, Stage] = {s.name: s for s in (
-    Stage("S1", "1 robot, 5 humans, 360°", {"fov_deg": 360, "num_humans": 5, "num_robots": 1}, 100_000, 10_000),
+    Stage("S1", "1 robot, 5 humans, 360°", dict(CURRICULUM_STAGE["fov360_h5_r1"]), CURRICULUM_ENV_STEPS,
+          CURRICULUM_EVAL_EVERY),
     Stage("S2", "3 robots, 10 humans, 360°", {"fov_deg": 360, "num_humans": 10, "num_robots": 3}, 300_000, 25_000),
-    Stage("S3", "90°, 10 humans & 3 robots (Table I)", {"fov_deg": 90, "num_humans": 10, "num_robots": 3}, 500_000, 50_000),
-    Stage("S4", "90°, 10 humans & 5 robots (Table I)", {"fov_deg": 90, "num_humans": 10, "num_robots": 5}, 500_000, 50_000),
+    Stage("S3", "90°, 10 humans & 3 robots (Table I)", dict(TABLE1_SETTINGS["fov90_h10_r3"]), ENV_STEPS, 50_000),
+    Stage("S4", "90°, 10 humans & 5 robots (Table I)", dict(TABLE1_SETTINGS["fov90_h10_r5"]), ENV_STEPS, 50_000),
 )}
 
-METHODS = {
-    "samarl": {"extractor": "st_transformer", "centralized_critic": True},
-    "samarl-ppo": {"extractor": "st_transformer", "centralized_critic": False},
-    "samarl-srnn": {"extractor": "srnn", "centralized_critic": True},
-    "mlp": {"extractor": "mlp", "centralized_critic": True},
-}
+#: method -> its model section: Table I's learned methods with the architecture their name picks
+#: (mrsan/table1_definition.py), and the benchmark's yardstick, the MLP extractor
+METHODS = {**{m: method_model(m) for m in LEARNED}, "mlp": {"extractor": "mlp", "centralized_critic": True}}
 
 THRESHOLDS = (0.5, 0.8)
 

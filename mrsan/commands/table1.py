@@ -19,6 +19,12 @@ Each cell is cached: its evaluation folder keeps ``cell.json``, the key it was m
 (method, configuration file, episodes, checkpoint hash, code version). A rerun with the same
 key evaluates nothing and says so; a folder whose key no longer matches is stale and never
 enters the table.
+
+The methods (rows, in order), their checkpoint stems and kinds, and the configurations are
+:mod:`mrsan.table1_definition`'s. This module is imported by every ``mrsan`` command (the CLI
+builds all parsers), ``mrsan eval`` included, whose imported modules must all be hashed into
+its cells' code version: so the definition is imported inside the functions that use it,
+never at the top.
 """
 
 from __future__ import annotations
@@ -31,12 +37,6 @@ from pathlib import Path
 from mrsan.env.config import TABLE1_SETTINGS
 from mrsan.run_info import code_version, file_sha256, repository_root, write_json
 
-# method -> checkpoint file stem (None: needs no checkpoint)
-METHODS = {
-    "orca": None, "orca-full": None,
-    "cadrl": "cadrl", "cadrl-full": "cadrl",
-    "samarl-ppo": "samarl_ppo", "samarl-srnn": "samarl_srnn", "samarl": "samarl",
-}
 CHECKPOINT_SUFFIXES = (".zip", ".pt")
 CELL_FILE = "cell.json"
 
@@ -70,9 +70,9 @@ def _repo_path(*parts: str) -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=500, help="test cases per configuration (default 500)")
     p.add_argument("--workers", type=int, default=2, help="evaluation worker processes (default 2)")
-    p.add_argument("--methods", default=",".join(METHODS),
-                   help="comma-separated subset of methods to (re)evaluate; the table shows every cell "
-                        "whose cached evaluation is still valid")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated subset of methods to (re)evaluate (default: every method of "
+                        "Table I); the table shows every cell whose cached evaluation is still valid")
     p.add_argument("--checkpoint", action="append", default=[], metavar="METHOD[@CONFIG]=PATH",
                    help="use your own checkpoint or run folder for METHOD (in every configuration, or only "
                         f"in CONFIG: one of {', '.join(TABLE1_SETTINGS)}); repeatable")
@@ -86,14 +86,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def parse_overrides(items: list[str]) -> dict[tuple[str, str], str]:
     """``["samarl=run", "cadrl@fov90_h10_r3=x.pt"]`` -> {(method, config): path} for every cell it names."""
+    from mrsan.table1_definition import METHODS
+
     out: dict[tuple[str, str], str] = {}
     for item in items:
         target, sep, path = item.partition("=")
         method, _, config = target.partition("@")
         if not sep or not path or not method:
             raise ValueError(f"--checkpoint {item!r}: expected METHOD[@CONFIG]=PATH")
-        if METHODS.get(method, None) is None:
-            learned = [m for m, stem in METHODS.items() if stem]
+        if method not in METHODS or METHODS[method].stem is None:
+            learned = [m for m, spec in METHODS.items() if spec.stem]
             raise ValueError(f"--checkpoint {item!r}: {method!r} takes no checkpoint here; choose one of "
                              f"{', '.join(learned)}")
         if config and config not in TABLE1_SETTINGS:
@@ -108,14 +110,19 @@ def parse_overrides(items: list[str]) -> dict[tuple[str, str], str]:
 
 def method_kind(method: str) -> str:
     """Which code decides a row's numbers (``mrsan.run_info.RESULT_CODE_BY_KIND``): the kind whose
-    hashed sources hold the module of the method's registry loader."""
+    hashed sources hold the module of the method's registry loader (a Table I method's declared
+    ``kind`` in :mod:`mrsan.table1_definition` must agree)."""
     from mrsan.eval import registry
     from mrsan.run_info import RESULT_CODE_BY_KIND
+    from mrsan.table1_definition import METHODS
 
     source = str(registry.get(method).loader).partition(":")[0].replace(".", "/") + ".py"
     kinds = [kind for kind, files in RESULT_CODE_BY_KIND.items() if source in files]
     if len(kinds) != 1:
         raise ValueError(f"{method}: its loader {source} is in {len(kinds)} kinds of result code, not one")
+    if method in METHODS and METHODS[method].kind != kinds[0]:
+        raise ValueError(f"{method}: mrsan/table1_definition.py says kind {METHODS[method].kind!r}, its registry "
+                         f"loader {source} is {kinds[0]!r} code")
     return kinds[0]
 
 
@@ -128,7 +135,10 @@ def cell_key(method: str, config_file: Path, episodes: int, checkpoint: Path | N
 
 def full_view_is_fov_view(method: str, config: str) -> bool:
     """A privileged row whose perception adds nothing: the configuration already sees 360°."""
-    return method.endswith("-full") and float(TABLE1_SETTINGS[config].get("fov_deg", 0.0)) >= 360.0
+    from mrsan.table1_definition import METHODS
+
+    privileged = method in METHODS and METHODS[method].full_of is not None
+    return privileged and float(TABLE1_SETTINGS[config].get("fov_deg", 0.0)) >= 360.0
 
 
 def derive_full_view(base: Path, folder: Path, method: str) -> None:
@@ -177,8 +187,9 @@ def checkpoint_file(path: str | Path) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     from mrsan.cli import main as cli
+    from mrsan.table1_definition import METHODS
 
-    methods = [m for m in args.methods.split(",") if m]
+    methods = [m for m in (args.methods or ",".join(METHODS)).split(",") if m]
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"--methods has {unknown[0]!r}; Table I methods are {', '.join(METHODS)}")
@@ -188,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
     for config in TABLE1_SETTINGS:
         config_file = configs / f"{config}.yaml"
         for method in METHODS:
-            stem = METHODS[method]
+            stem = METHODS[method].stem
             seeds: list[tuple[str, Path | None]] = [("", None)]
             if stem is not None:
                 given = overrides.get((method, config))
@@ -202,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
                 folder = Path(args.eval_dir) / f"{method}_{config}{suffix}"
                 key = cell_key(method, config_file, args.episodes, ckpt)
                 if full_view_is_fov_view(method, config):
-                    base = Path(args.eval_dir) / f"{method[:-len('-full')]}_{config}{suffix}"
+                    base = Path(args.eval_dir) / f"{METHODS[method].full_of}_{config}{suffix}"
                     if base not in cells:
                         print(f"{name}: derived from {base}, which is not in the table -> left out")
                         continue

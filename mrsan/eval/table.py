@@ -7,7 +7,8 @@ and ``summary.json`` (metrics). :func:`build_table` collects them into one entry
 method × configuration — with the paper's value beside ours in every cell, the raw
 metrics with 95 % CIs, and footnotes on privileged rows and training budgets. A method
 with no evaluation shows "not trained yet" (learned methods) or "not evaluated yet"
-(ORCA): never a number we did not measure.
+(ORCA): never a number we did not measure. The table's rows, columns and the paper's
+numbers are :mod:`mrsan.table1_definition`'s; the layout is this module's.
 
 Several folders of one (method, configuration) whose checkpoints come from different
 training seeds (``run.json``'s ``training_seed``) are seeds of one cell: the main table
@@ -46,32 +47,10 @@ from mrsan.env.config import TABLE1_SETTINGS
 from mrsan.eval import registry
 from mrsan.eval.metrics import SOCIAL_LABEL
 from mrsan.eval.stats import mean_diff_ci, seed_mean_ci
+from mrsan.table1_definition import CONFIG_HEADERS, PAPER_CONFIGS, PAPER_ORDER, TABLE_METHODS, paper_value
 
-# --- the paper's Table I (SPEC §8): reference data, the one place it lives ----------
-PAPER_CONFIGS = ("fov90_h10_r3", "fov90_h10_r5", "fov360_h10_r5")
-PAPER_TABLE1: dict[str, dict[str, tuple[int, int, int]]] = {
-    "orca": {"success_rate": (25, 21, 23), "social_score": (13, 8, 10)},
-    "cadrl": {"success_rate": (55, 54, 63), "social_score": (37, 31, 33)},
-    "samarl-ppo": {"success_rate": (72, 71, 72), "social_score": (68, 65, 67)},
-    "samarl-srnn": {"success_rate": (81, 82, 87), "social_score": (82, 75, 79)},
-    "samarl": {"success_rate": (93, 89, 95), "social_score": (94, 85, 91)},
-}
-"""Paper's Table I, in percent (success) and score points, per PAPER_CONFIGS column."""
-
-TABLE_METHODS = ("orca", "orca-full", "cadrl", "cadrl-full", "samarl-ppo", "samarl-srnn", "samarl")
-CONFIG_HEADERS = {"fov90_h10_r3": ("90°", "10&3"), "fov90_h10_r5": ("90°", "10&5"),
-                  "fov360_h10_r5": ("360°", "10&5")}
-#: the paper's ordering of its methods, worst first (Table I: ORCA < CADRL < SAMARL-PPO < SRNN < SAMARL)
-PAPER_ORDER = ("orca", "cadrl", "samarl-ppo", "samarl-srnn", "samarl")
 RAW_METRICS = ("success_rate", "collision_human_rate", "collision_robot_rate", "timeout_rate",
                "nav_time", "path_length", "min_human_dist", "discomfort_frequency", "jerk")
-
-
-def paper_value(method: str, config: str, key: str) -> int | None:
-    ref = PAPER_TABLE1.get(method)
-    if ref is None or config not in PAPER_CONFIGS:
-        return None
-    return ref[key][PAPER_CONFIGS.index(config)]
 
 
 @dataclass

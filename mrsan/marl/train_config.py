@@ -10,6 +10,11 @@ key of the section overrides the preset):
 * ``paper`` — the paper's MAPPO settings (SPEC §6, §V-A) exactly: lr 5e-4 for actor and
   critic, 5 PPO epochs, one full-batch mini-batch per update, clip 0.2, entropy 0.01,
   output-layer gain 0.01, γ 0.99, GAE λ 0.95, SB3's joint gradient clipping, no masks.
+
+The method name picks the model: a ``model`` key the experiment does not give is taken from
+its method's architecture in :mod:`mrsan.table1_definition` (``samarl``: ST-transformer and a
+centralized critic; ``samarl-ppo``: ST-transformer, local critic; ``samarl-srnn``: SRNN,
+centralized critic), then from :class:`ModelConfig`'s defaults; explicit keys win.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from mrsan.experiment import Experiment
+from mrsan.table1_definition import ENV_STEPS, with_method_model
 from mrsan.typed_config import ConfigError, from_mapping
 
 
@@ -101,7 +107,9 @@ def ppo_config(section: dict[str, Any] | None, prefix: str = "ppo.") -> PPOConfi
 
 @dataclass(frozen=True)
 class TrainConfig:
-    env_steps: int = 10_000_000    # budget in environment steps (one Δt of the whole team)
+    env_steps: int = ENV_STEPS     # budget in environment steps (one Δt of the whole team); the
+                                   # default is Table I's 5e5 per stage (mrsan/table1_definition.py;
+                                   # the paper's 1e7 does not fit a 2-core machine)
     num_copies: int = 16           # env copies; the SB3 vec env has num_copies × N entries
                                    # (more copies amortize the per-call cost of the actor)
     num_cpus: int = 1
@@ -172,7 +180,8 @@ class LearnedMethod:
 
 
 def learned_method(exp: Experiment) -> LearnedMethod:
-    method = LearnedMethod(exp.parse("model", lambda s: from_mapping(ModelConfig, s, "model.")),
+    method = LearnedMethod(exp.parse("model", lambda s: from_mapping(ModelConfig, with_method_model(exp.method, s),
+                                                                     "model.")),
                            exp.parse("ppo", ppo_config),
                            exp.parse("train", lambda s: from_mapping(TrainConfig, s, "train.")))
     if method.ppo.bc_coef > 0 and not method.train.imitate:

@@ -193,10 +193,14 @@ def stale_keys(cell: Cell, folder: Path) -> list[str]:
 
     A done cell trained with other settings (say a config file edited since) would otherwise be
     reported as the grid's result. The curriculum source is compared by the sweep-relative part of
-    its path (``<source cell>/train/<policy>``), so a clone in another folder is not stale."""
+    its path (``<source cell>/train/<policy>``), so a clone in another folder is not stale. A
+    learned method's ``model`` keys are compared as the trainer reads them, completed from the
+    method's architecture (:func:`mrsan.table1_definition.with_method_model`): a config file that
+    stopped repeating its method's model keys trains the same run."""
     import yaml
 
     from mrsan.sweep.grid import cell_experiment
+    from mrsan.table1_definition import method_model, with_method_model
 
     try:
         saved = yaml.safe_load((folder / "experiment.yaml").read_text()) or {}
@@ -205,6 +209,8 @@ def stale_keys(cell: Cell, folder: Path) -> list[str]:
     now = cell_experiment(_with_start(cell, folder))
 
     def normal(exp: dict[str, Any]) -> dict[str, Any]:
+        if method_model(exp.get("method")):
+            exp = {**exp, "model": with_method_model(exp.get("method"), exp.get("model"))}
         flat = _flat(exp)
         start = flat.get("train.init_actor_from")
         if start:
@@ -342,9 +348,9 @@ def _checkpoint(train_dir: Path, policy: str = "final") -> Path:
 
 def ship_policy(cell: Cell, folder: Path, ship: Path) -> str:
     """Copy the cell's policy to ``ship`` under the name ``mrsan table1`` looks for."""
-    from mrsan.commands.table1 import METHODS  # method -> the checkpoint stem table1 reads
+    from mrsan.table1_definition import checkpoint_stem  # the stem `mrsan table1` reads
 
-    stem = METHODS.get(cell.method) or cell.method.replace("-", "_")
+    stem = checkpoint_stem(cell.method)
     suffix = "" if cell.seed == 0 else f"_s{cell.seed}"
     ship.mkdir(parents=True, exist_ok=True)
     src = _checkpoint(folder / "train", cell.policy)

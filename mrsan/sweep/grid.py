@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from mrsan.commands.train import trainer
+from mrsan.table1_definition import LEARNED
 from mrsan.typed_config import ConfigError, from_mapping, load_yaml
 from mrsan.run_info import repository_root, write_atomic
 
@@ -243,7 +244,7 @@ def write_cell(cell: Cell, folder: Path) -> Path:
     if not path.exists() or path.read_text() != text:
         write_atomic(path, text)
     exp = load_experiment(path)
-    if "model" in exp.sections:  # learned methods: every section key checked before anything runs
+    if "model" in exp.sections or exp.method in LEARNED:  # learned: every section key checked before anything runs
         from mrsan.marl.train_config import learned_method
 
         learned_method(exp)
