@@ -214,7 +214,9 @@ study-90: install
 	  --config configs/env/fov90_h10_r3.yaml --episodes 500 --out results/diagnostics/behaviour_samarl_fov90_h10_r3.json
 	$(BIN)/mrsan plot curves --out results/figures/study90_s3_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r3_s$(s)/train) \
 	  gamma995=$(ST90)/gamma995/samarl_S3_s0 bc-dagger-s0=$(ST90)/bc-dagger/samarl_S3_s0 bc-dagger-s1=$(ST90)/bc-dagger/samarl_S3_s1 \
-	  bc-arena=$(ST90)/bc-arena/samarl_S3_s0 bc-arena-zone=$(ST90)/bc-arena-zone/samarl_S3_s0
+	  bc-arena=$(ST90)/bc-arena/samarl_S3_s0 bc-arena-zone=$(ST90)/bc-arena-zone/samarl_S3_s0 \
+	  bc-dagger-bc1=$(ST90)/bc-dagger-bc1/samarl_S3_s0 bc-dagger-bc1-adamfix=$(ST90)/bc-dagger-bc1-adamfix/samarl_S3_s0 \
+	  bc-dagger5-bc1=$(ST90)/bc-dagger5-bc1/samarl_S3_s0
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
