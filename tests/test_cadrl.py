@@ -475,8 +475,8 @@ def test_the_committed_cadrl_runs_are_in_the_common_run_folder():
     cfg = make_env(action_mode="direct").cfg
     for train in runs:
         assert not (train / "checkpoint.pt").exists() and not (train / "best.pt").exists()
-        run = RunFolder(train)
-        assert run.has_checkpoint() and run.policy("final").name == "policy.pt"
+        run = RunFolder(train)  # finished: its checkpoints/ left the tree (tests/test_lean_results.py)
+        assert json.loads((train / "run.json").read_text()).get("finished") and run.policy("final").name == "policy.pt"
         meta = json.loads((train / "final" / "policy.json").read_text())
         assert load_policy(run.policy("final"), cfg).training_env_steps == meta["env_steps"]
         if run.policy("best") is not None:
