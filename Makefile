@@ -200,6 +200,10 @@ study-90: install
 	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/eval_final
 	@[ -f $(ST90)/bc-dagger5-only/behaviour.json ] || $(BIN)/mrsan diagnose behaviour --method samarl --episodes 500 \
 	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/behaviour.json
+	@for k in 1 2; do D=$(ST90)/bc-dagger5-only; \
+	  [ -f $$D/run_s$$k/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --seed $$k --out $$D/run_s$$k || exit 1; \
+	  [ -f $$D/eval_final_s$$k/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress --checkpoint $$D/run_s$$k/final \
+	    --config $(ST90)/bc-dagger5-only.yaml --out $$D/eval_final_s$$k || exit 1; done
 	@[ -f $(ST90)/bc-dagger-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/run
 	@[ -f $(ST90)/bc-dagger-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger-only/run/final --config $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/eval_final
