@@ -108,6 +108,12 @@ def _actor_mean_parameters(policy) -> list[torch.nn.Parameter]:
     return [p for p in policy.actor_parameters() if p is not getattr(policy, "log_std", None)]
 
 
+def actor_mse(policy, obs: dict, target: torch.Tensor) -> torch.Tensor:
+    """The squared error of the actor's mean against ``target`` actions, summed over action
+    components and averaged over the batch (behaviour cloning's loss, and ``ppo.bc_coef``'s term)."""
+    return ((policy.actor_mean(obs) - target) ** 2).sum(dim=-1).mean()
+
+
 def behaviour_clone(policy, data: dict, *, epochs: int, batch_size: int = 256, learning_rate: float = 1e-3,
                     log_std: float | None = None, seed: int = 0) -> dict:
     """Fit ``policy``'s actor mean to ``data``'s actions; returns the fit's record."""
@@ -120,8 +126,7 @@ def behaviour_clone(policy, data: dict, *, epochs: int, batch_size: int = 256, l
     policy.set_training_mode(True)
 
     def mse_on(idx: torch.Tensor) -> torch.Tensor:
-        mean = policy.actor_mean({k: v[idx] for k, v in obs.items()})
-        return ((mean - target[idx]) ** 2).sum(dim=-1).mean()
+        return actor_mse(policy, {k: v[idx] for k, v in obs.items()}, target[idx])
 
     def full_mse() -> float:
         policy.set_training_mode(False)

@@ -43,6 +43,7 @@ from stable_baselines3.common.utils import explained_variance
 from torch.nn import functional as F
 
 from mrsan.env.observations import GLOBAL_KEY
+from mrsan.marl.imitation import actor_mse
 from mrsan.models.obs_layout import split_global
 
 
@@ -98,8 +99,7 @@ class MAPPO(PPO):
         """The squared error of the actor's mean on a random mini-batch of demonstrations."""
         demos = self.demonstrations
         idx = th.randint(0, demos["actions"].shape[0], (batch_size,), generator=self._bc_generator)
-        mean = self.policy.actor_mean({k: v[idx] for k, v in demos["obs"].items()})
-        return ((mean - demos["actions"][idx]) ** 2).sum(dim=-1).mean()
+        return actor_mse(self.policy, {k: v[idx] for k, v in demos["obs"].items()}, demos["actions"][idx])
 
     def train(self) -> None:
         if self.bc_coef > 0 and self.demonstrations is None:
