@@ -188,3 +188,63 @@ def test_a_bc_run_keeps_its_demonstrations_to_resume_or_makes_them_again(tmp_pat
     (out / "run.json").write_text(json.dumps(info))
     with pytest.raises(ConfigError, match="demonstrations made again differ from the run's"):
         train(exp, tmp_path / "run", env_steps=64)
+
+
+def test_keep_best_keeps_the_clone_that_solved_most_of_its_cases(tmp_path, monkeypatch):
+    import mrsan.marl.imitation as imitation
+    from mrsan.marl.train import _build_model, _imitate
+    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.vec_factory import make_vec_env
+
+    exp = _experiment(tmp_path, imitate="scripted-macro", imitate_episodes=2, imitate_epochs=2, imitate_dagger=2,
+                      imitate_keep_best=True)
+    method = learned_method(exp)
+    venv, model = _build_model(exp, method, make_vec_env(exp.env, 2, 1, "native"))
+    real_collect, real_clone = imitation.collect_demonstrations, imitation.behaviour_clone
+    clones, measured = [], iter([0.5, 1.0, 0.0])  # clone 1 (after DAgger round 1) is the best
+
+    def collect(*args, actor=None, **kw):
+        data = real_collect(*args, actor=actor, **kw)
+        if actor is not None:
+            data["success_rate"] = next(measured)
+        return data
+
+    def clone(policy, *args, **kw):
+        fit = real_clone(policy, *args, **kw)
+        clones.append([p.detach().clone() for p in policy.actor_parameters()])
+        return fit
+
+    monkeypatch.setattr(imitation, "collect_demonstrations", collect)
+    monkeypatch.setattr(imitation, "behaviour_clone", clone)
+    record, data = _imitate(model, exp, method.train)
+    assert len(clones) == 3 and len(record["dagger"]) == 2  # the first fit and two refits
+    assert record["kept_clone"] == {"index": 1, "success_rate": 1.0}
+    assert record["last_clone_success_rate"] == 0.0  # the extra rollout measured the last refit
+    assert all(torch.equal(a, b) for a, b in zip(model.policy.actor_parameters(), clones[1]))
+    assert not all(torch.equal(a, b) for a, b in zip(clones[1], clones[2]))
+    assert data["episodes"] == 2 * 4  # the measuring rollout's labels join the demonstrations
+    venv.close()
+
+
+def test_a_cosine_schedule_fits_a_fixed_target_and_is_recorded(tmp_path):
+    from mrsan.marl.train import _build_model
+    from mrsan.marl.train_config import learned_method
+    from mrsan.marl.vec_factory import make_vec_env
+
+    exp = _experiment(tmp_path)
+    venv, model = _build_model(exp, learned_method(exp), make_vec_env(exp.env, 2, 1, "native"))
+    demo = collect_demonstrations(exp.env, "scripted-macro", demonstration_seeds(3, 1))
+    demo["actions"] = np.tile(np.array([[0.3, -0.2]], np.float32), (len(demo["actions"]), 1))
+    fit = behaviour_clone(model.policy, demo, epochs=30, learning_rate=3e-3, log_std=None, lr_schedule="cosine")
+    assert fit["mse_after"] < 0.01 < fit["mse_before"] and fit["lr_schedule"] == "cosine"
+    # the step size ends near 0: one more epoch at the schedule's end would move the loss by ~nothing
+    assert abs(fit["epoch_losses"][-1] - fit["epoch_losses"][-2]) < 1e-3
+    venv.close()
+
+
+def test_an_unknown_imitate_lr_schedule_is_a_one_line_error(tmp_path):
+    with pytest.raises(ConfigError, match="imitate_lr_schedule='linear' is not one of constant, cosine") as err:
+        from mrsan.marl.train_config import learned_method
+
+        learned_method(_experiment(tmp_path, imitate="scripted-macro", imitate_lr_schedule="linear"))
+    assert "\n" not in str(err.value)

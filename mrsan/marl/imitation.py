@@ -115,13 +115,19 @@ def actor_mse(policy, obs: dict, target: torch.Tensor) -> torch.Tensor:
 
 
 def behaviour_clone(policy, data: dict, *, epochs: int, batch_size: int = 256, learning_rate: float = 1e-3,
-                    log_std: float | None = None, seed: int = 0) -> dict:
-    """Fit ``policy``'s actor mean to ``data``'s actions; returns the fit's record."""
+                    log_std: float | None = None, seed: int = 0, lr_schedule: str = "constant") -> dict:
+    """Fit ``policy``'s actor mean to ``data``'s actions; returns the fit's record.
+
+    ``lr_schedule="cosine"`` decays the step size from ``learning_rate`` to 0 over the fit's
+    steps, so that the fit ends at a settled point rather than wherever the last constant-size
+    steps left it."""
     obs = {k: torch.as_tensor(v) for k, v in data["obs"].items()}
     target = torch.as_tensor(data["actions"])
     n = target.shape[0]
     params = _actor_mean_parameters(policy)
     opt = torch.optim.Adam(params, lr=learning_rate)
+    total_steps = int(epochs) * math.ceil(n / batch_size)
+    step = 0
     gen = torch.Generator().manual_seed(int(seed))
     policy.set_training_mode(True)
 
@@ -147,7 +153,11 @@ def behaviour_clone(policy, data: dict, *, epochs: int, batch_size: int = 256, l
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, 1.0)
+            if lr_schedule == "cosine":
+                for group in opt.param_groups:
+                    group["lr"] = learning_rate * 0.5 * (1.0 + math.cos(math.pi * step / total_steps))
             opt.step()
+            step += 1
             total += float(loss.detach()) * len(idx)
         losses.append(total / n)
     after = full_mse()
@@ -159,4 +169,4 @@ def behaviour_clone(policy, data: dict, *, epochs: int, batch_size: int = 256, l
         raise ConfigError("train.imitate: behaviour cloning diverged (non-finite loss); lower train.imitate_lr")
     return {"samples": int(n), "epochs": int(epochs), "mse_before": before, "mse_after": after,
             "epoch_losses": [round(x, 6) for x in losses], "wall_s": round(time.perf_counter() - start, 1),
-            "log_std": log_std}
+            "log_std": log_std, "lr_schedule": lr_schedule}

@@ -307,35 +307,55 @@ def _keep_demonstrations(run: _Run, model: MAPPO, data: dict | None, seed: int) 
 
 def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> tuple[dict | None, dict | None]:
     """``train.imitate``: behaviour cloning of the actor on a demonstrator; its record and the
-    demonstrations it fitted (None, None when not configured)."""
+    demonstrations it fitted (None, None when not configured).
+
+    Each DAgger round's rollout also measures the clone that drove it; with
+    ``train.imitate_keep_best`` one more rollout measures the last refit, and the actor keeps
+    the clone that solved most of its cases (its labels join the demonstrations all the same)."""
     if not tc.imitate:
         return None, None
     from mrsan.marl.imitation import behaviour_clone, collect_demonstrations, demonstration_seeds, merge
 
-    seeds = demonstration_seeds(tc.seed, tc.imitate_episodes * (1 + tc.imitate_dagger))
+    def fit_on(data: dict, k: int) -> dict:
+        return behaviour_clone(model.policy, data, epochs=tc.imitate_epochs, learning_rate=tc.imitate_lr,
+                               log_std=tc.imitate_log_std, seed=tc.seed + k, lr_schedule=tc.imitate_lr_schedule)
+
     n = tc.imitate_episodes
+    rollouts = tc.imitate_dagger + int(tc.imitate_keep_best)
+    seeds = demonstration_seeds(tc.seed, n * (1 + rollouts))
     start = time.perf_counter()
     data = collect_demonstrations(exp.env, tc.imitate, seeds[:n])
     collect_s = time.perf_counter() - start
-    fit = behaviour_clone(model.policy, data, epochs=tc.imitate_epochs, learning_rate=tc.imitate_lr,
-                          log_std=tc.imitate_log_std, seed=tc.seed)
+    fit = fit_on(data, 0)
     record = {"demonstrator": tc.imitate, "episodes": data["episodes"],
               "demonstrator_success_rate": round(data["success_rate"], 4),
               "collect_wall_s": round(collect_s, 1), **fit, "dagger": []}
     print(f"train.imitate: actor cloned from {tc.imitate} on {data['episodes']} training cases "
           f"({fit['samples']} decisions, demonstrator success {100 * data['success_rate']:.1f} %): "
           f"mse {fit['mse_before']:.4f} -> {fit['mse_after']:.4f} in {fit['wall_s']:.0f} s", flush=True)
-    for k in range(1, tc.imitate_dagger + 1):  # DAgger: the actor drives, the demonstrator labels
+    best: tuple[float, int, dict] | None = None  # (success, clone index, policy state)
+    for k in range(1, rollouts + 1):  # DAgger: the actor drives, the demonstrator labels
         t0 = time.perf_counter()
         visited = collect_demonstrations(exp.env, tc.imitate, seeds[k * n:(k + 1) * n], actor=model.policy)
+        success = visited["success_rate"]
+        print(f"train.imitate: clone {k - 1} solved {100 * success:.1f} % of {n} fresh training cases", flush=True)
+        if tc.imitate_keep_best and (best is None or success >= best[0]):
+            best = (success, k - 1, {key: v.detach().clone() for key, v in model.policy.state_dict().items()})
         data = merge(data, visited)
-        fit = behaviour_clone(model.policy, data, epochs=tc.imitate_epochs, learning_rate=tc.imitate_lr,
-                              log_std=tc.imitate_log_std, seed=tc.seed + k)
-        record["dagger"].append({"round": k, "actor_success_rate": round(visited["success_rate"], 4),
+        if k > tc.imitate_dagger:  # the measuring rollout of keep_best: no refit after it
+            record["last_clone_success_rate"] = round(success, 4)
+            break
+        fit = fit_on(data, k)
+        record["dagger"].append({"round": k, "actor_success_rate": round(success, 4),
                                  "samples": fit["samples"], "mse_after": fit["mse_after"],
                                  "wall_s": round(time.perf_counter() - t0, 1)})
-        print(f"train.imitate: DAgger round {k}: the cloned actor solved {100 * visited['success_rate']:.1f} % of "
-              f"{n} training cases; refitted on {fit['samples']} decisions, mse {fit['mse_after']:.4f}", flush=True)
+        print(f"train.imitate: DAgger round {k}: refitted on {fit['samples']} decisions, "
+              f"mse {fit['mse_after']:.4f}", flush=True)
+    if best is not None:
+        model.policy.load_state_dict(best[2])
+        record["kept_clone"] = {"index": best[1], "success_rate": round(best[0], 4)}
+        print(f"train.imitate: keeping clone {best[1]} ({100 * best[0]:.1f} % of its cases; "
+              f"0 = the first fit, k = after DAgger round k)", flush=True)
     return record, data
 
 

@@ -105,6 +105,10 @@ def ppo_config(section: dict[str, Any] | None, prefix: str = "ppo.") -> PPOConfi
     return from_mapping(PPOConfig, PPO_PRESETS[preset] | data, prefix)
 
 
+#: step-size schedules of behaviour cloning (``train.imitate_lr_schedule``)
+IMITATE_LR_SCHEDULES = ("constant", "cosine")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     env_steps: int = ENV_STEPS     # budget in environment steps (one Δt of the whole team); the
@@ -137,6 +141,11 @@ class TrainConfig:
     imitate_log_std: float | None = -1.2  # the policy's log-std after cloning (PPO's exploration)
     imitate_dagger: int = 0        # DAgger rounds after cloning (each: imitate_episodes cases driven
                                    # by the actor, labelled by the demonstrator, then a refit)
+    imitate_keep_best: bool = False  # measure every clone (the first and each refit) on
+                                   # imitate_episodes fresh training cases and keep the best one
+                                   # (success; ties go to the later): a refit can halve a clone
+    imitate_lr_schedule: str = "constant"  # behaviour cloning's step size over each fit:
+                                   # constant, or cosine (decays to 0 by the fit's last step)
 
     def validate(self) -> None:
         for key in ("env_steps", "num_copies", "num_cpus", "torch_threads", "eval_every_env_steps"):
@@ -152,6 +161,9 @@ class TrainConfig:
                     raise ConfigError(f"{key}={getattr(self, key)} must be >= 1 with imitate={self.imitate!r}")
             if not self.imitate_lr > 0:
                 raise ConfigError(f"imitate_lr={self.imitate_lr} must be > 0")
+        if self.imitate_lr_schedule not in IMITATE_LR_SCHEDULES:
+            raise ConfigError(f"imitate_lr_schedule={self.imitate_lr_schedule!r} is not one of "
+                              f"{', '.join(IMITATE_LR_SCHEDULES)}")
 
 
 #: Keys added after run folders were first written, with the value such a run used: a saved
@@ -159,7 +171,8 @@ class TrainConfig:
 ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"},
                                           "train": {"init_actor_from": None, "imitate": None, "imitate_episodes": 300,
                                                     "imitate_epochs": 5, "imitate_lr": 1e-3, "imitate_log_std": -1.2,
-                                                    "imitate_dagger": 0},
+                                                    "imitate_dagger": 0, "imitate_keep_best": False,
+                                                    "imitate_lr_schedule": "constant"},
                                           "ppo": {"critic_warmup_env_steps": 0, "target_kl": None, "bc_coef": 0.0}}
 
 
