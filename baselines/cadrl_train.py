@@ -25,7 +25,7 @@ acting on one :class:`Training`:
 3. **Best point (ours, optional).** With ``validation_interval`` > 0 the greedy network plays
    ``validation_episodes`` cases of the config's validation suite after imitation and every
    ``validation_interval`` RL episodes, with the learned methods' validation
-   (``mrsan.marl.validation.run_validation``; one ``curve.csv`` row each); the best point by
+   (``mrsan.env.validation.run_validation``; one ``curve.csv`` row each); the best point by
    (team success, robot goal rate), the rule the learned methods' best policy follows, then by
    progress (closest approach to the goal), ties to the later, is kept in ``best/``. Validation
    never changes training: its episodes come from their own seed range and draw no random
@@ -66,7 +66,7 @@ episode), so runs are reproducible. A folder in the layout before (``checkpoint.
 ``best.pt``, ``validation.csv``) is refused; ``scripts/migrate_cadrl_runs.py`` moves it to this one.
 
 This module never imports the PPO stack (SB3, ``mrsan.marl.train``); it shares the run folder
-(``mrsan.run_folder``) and the validation rollouts (``mrsan.marl.validation``).
+(``mrsan.run_folder``) and the validation rollouts (``mrsan.env.validation``).
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ from mrsan.env.parallel_env import CircleCrossingEnv
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
 from mrsan.eval.policy import strip_global, velocity_action
 from mrsan.experiment import Experiment, load_experiment
-from mrsan.marl.validation import run_validation, validation_seeds
+from mrsan.env.validation import run_validation, validation_seeds
 from mrsan.run_folder import (POLICY_META, CurveWriter, RunFolder, finish_run, jsonable, read_json,
                               record_segment, refuse_other_run)
 from mrsan.run_info import git_hash, write_atomic, write_json

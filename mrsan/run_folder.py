@@ -29,7 +29,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from mrsan.commands.stored_paths import stored_path, stored_provenance
+from mrsan.stored_paths import stored_path, stored_provenance
 from mrsan.run_info import write_json
 from mrsan.typed_config import ConfigError
 

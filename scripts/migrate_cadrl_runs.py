@@ -50,7 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from baselines.cadrl import CHECKPOINT_KIND, read_checkpoint  # noqa: E402
 from baselines.cadrl_train import checkpoint_state, policy_metadata  # noqa: E402
-from mrsan.commands.stored_paths import resolve_stored, stored_path  # noqa: E402
+from mrsan.stored_paths import resolve_stored, stored_path  # noqa: E402
 from mrsan.run_folder import CURVE_FIELDS, POLICY_META, RunFolder, finish_run, jsonable, read_json  # noqa: E402
 from mrsan.run_info import repository_root, write_atomic, write_json  # noqa: E402
 

@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/relativize_paths.py [--check] [--also-root DIR ...] [PATHSPEC ...]
 
-Files written before ``mrsan.commands.stored_paths`` named their files by absolute paths of the
+Files written before ``mrsan.stored_paths`` named their files by absolute paths of the
 machine that wrote them (``cell.json`` ``experiment``, ``init_actor_from`` in ``experiment.yaml``,
 ``config.yaml``, ``run.json`` and ``policy.json``, ``done.json`` ``shipped``, command lines,
 tracebacks in ``cell.log``). This rewrites every tracked text file (``git grep``'s, limited to
@@ -37,7 +37,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from mrsan.commands.stored_paths import checkout_roots, stored_strings, strip_checkout  # noqa: E402
+from mrsan.stored_paths import checkout_roots, stored_strings, strip_checkout  # noqa: E402
 from mrsan.run_info import repository_root, write_atomic  # noqa: E402
 
 #: files never rewritten: mrsan table1's cache keys (a changed byte re-evaluates the cell)

@@ -1,5 +1,5 @@
 """No tracked file names the checkout's absolute path; paths are written relative to the repository
-root (``mrsan.commands.stored_paths``) and read back against it, absolute ones of old files too."""
+root (``mrsan.stored_paths``) and read back against it, absolute ones of old files too."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mrsan.commands import stored_paths
-from mrsan.commands.stored_paths import (checkout_roots, resolve_stored, stored_path, stored_strings,
+from mrsan import stored_paths
+from mrsan.stored_paths import (checkout_roots, resolve_stored, stored_path, stored_strings,
                                          strip_checkout)
 from mrsan.run_info import repository_root
 

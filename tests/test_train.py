@@ -233,7 +233,7 @@ def test_best_policy_is_the_best_validation_point_and_replays_its_numbers(tmp_pa
 
     from mrsan.marl.callbacks import selection_key
     from mrsan.marl.checkpoint import load_policy_checkpoint
-    from mrsan.marl.validation import run_validation, validation_seeds
+    from mrsan.env.validation import run_validation, validation_seeds
 
     exp = load_experiment(write_config(tmp_path))
     out = train(exp, tmp_path / "run")

@@ -141,7 +141,7 @@ def run_diagnostics(run_dir: Path, env: dict, episodes: int) -> dict | None:
 
     from mrsan.env.config import make_env_config
     from mrsan.eval.behaviour import behaviour_records, start_floor, summarize_behaviour
-    from mrsan.marl.validation import validation_seeds
+    from mrsan.env.validation import validation_seeds
 
     which = next((w for w in ("best", "final") if (run_dir / w / "policy.zip").is_file()), None)
     if which is None or episodes < 1:
@@ -334,10 +334,8 @@ def only_labels(results: dict, labels: str | None) -> dict:
 
 
 def run_learn_bench(args: argparse.Namespace) -> int:
-    if getattr(args, "report", False):  # reads the results file: --out PATH, else the repository's
-        from mrsan.commands.bench_output import DEFAULT_OUT, resolve_out
-
-        path = resolve_out(args.out or DEFAULT_OUT, "learn")
+    if getattr(args, "report", False):  # reads the results file (``mrsan bench`` resolved --out)
+        path = Path(args.out)
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no learning benchmark results yet; run `mrsan bench learn` first")
         results = only_labels(json.loads(path.read_text()), getattr(args, "only", None))

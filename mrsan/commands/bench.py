@@ -75,7 +75,9 @@ def _table(results: dict) -> str:
 def run(args: argparse.Namespace) -> int:
     if args.what == "learn" and args.out == DEFAULT_OUT and not args.figure:
         args.figure = str(repository_root() / "results" / "figures" / "learning_ladder.png")
-    if not (args.what == "learn" and args.report):
+    if args.what == "learn" and args.report:  # reads the results file: --out PATH, else the repository's
+        args.out = resolve_out(args.out or DEFAULT_OUT, "learn")
+    else:
         args.out = resolve_out(args.out, args.what)
     if args.what == "env":
         from mrsan.bench.env_bench import run_env_bench

@@ -1,6 +1,6 @@
 """Where a benchmark writes its results: ``--out`` alone is the repository's
 ``results/bench/<what>.json`` (found from the package, not the current directory), ``--out PATH``
-is PATH. Shared by the ``mrsan bench`` command and the benchmarks it runs."""
+is PATH. Used by the ``mrsan bench`` command, which hands each benchmark its resolved path."""
 
 from __future__ import annotations
 

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from mrsan.eval.collisions import collision_records, summarize_collisions
     from mrsan.eval.suites import make_suite
     from mrsan.experiment import load_experiment
-    from mrsan.commands.stored_paths import stored_path, stored_provenance
+    from mrsan.stored_paths import stored_path, stored_provenance
     from mrsan.run_info import write_json
 
     env_cfg = load_experiment(args.config).env
@@ -65,7 +65,7 @@ def run_behaviour(args: argparse.Namespace) -> int:
     from mrsan.eval.behaviour import diagnose_behaviour, format_behaviour
     from mrsan.eval.suites import make_suite
     from mrsan.experiment import load_experiment
-    from mrsan.commands.stored_paths import stored_path, stored_provenance
+    from mrsan.stored_paths import stored_path, stored_provenance
     from mrsan.run_info import write_json
 
     env_cfg = load_experiment(args.config).env

@@ -14,7 +14,7 @@ half-written file over an older one):
 * ``OUT/run.json`` — method, checkpoint, configuration name, requested and resolved env
   config, suite seeds, git commit, command line, wall time, training budget of the
   checkpoint (if its metadata says); its paths relative to the repository root when inside
-  the checkout (``mrsan.commands.stored_paths``).
+  the checkout (``mrsan.stored_paths``).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from mrsan.commands.stored_paths import stored_path, strip_checkout
+from mrsan.stored_paths import stored_path, strip_checkout
 from mrsan.eval.budget import training_budget, training_seed
 from mrsan.run_info import git_info, write_atomic, write_json
 from mrsan.typed_config import ConfigError, from_mapping

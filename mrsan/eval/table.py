@@ -90,7 +90,7 @@ class Entry:
         stored = self.run.get("checkpoint")
         if not stored:
             return None
-        from mrsan.commands.stored_paths import resolve_stored
+        from mrsan.stored_paths import resolve_stored
 
         return str(resolve_stored(stored))
 

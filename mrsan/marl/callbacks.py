@@ -19,7 +19,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from tqdm.auto import tqdm
 
 from mrsan.env.config import EnvConfig
-from mrsan.marl.validation import run_validation
+from mrsan.env.validation import run_validation
 from mrsan.run_folder import CURVE_FIELDS, CurveWriter  # noqa: F401 (re-exported: the curve every trainer writes)
 from mrsan.run_info import write_json
 

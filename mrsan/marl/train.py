@@ -44,7 +44,7 @@ from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.compiled import compile_extractors
 from mrsan.marl.policies import MAPPOPolicy
 from mrsan.marl.train_config import LearnedMethod, PPOConfig, TrainConfig, learned_method, with_added_keys
-from mrsan.marl.validation import validation_seeds
+from mrsan.env.validation import validation_seeds
 from mrsan.marl.vec_factory import make_vec_env
 from mrsan.marl.warm_start import init_actor_from
 from mrsan.models import get_extractor_class

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import torch
 
-from mrsan.commands.stored_paths import stored_path
+from mrsan.stored_paths import stored_path
 from mrsan.run_info import repository_root
 from mrsan.typed_config import ConfigError
 
@@ -33,7 +33,7 @@ def resolve_source(source: str) -> Path:
 
 def init_actor_from(policy, source: str, model_section: dict) -> dict:
     """Copy the actor of the policy at ``source`` into ``policy``; returns what was copied (its
-    ``source`` relative to the repository root when inside it: ``mrsan.commands.stored_paths``).
+    ``source`` relative to the repository root when inside it: ``mrsan.stored_paths``).
 
     Refused with a one-line ConfigError when the source's model differs in anything but the
     critic (extractor, its kwargs, the policy layers, the action mean) or a tensor's shape differs.

@@ -4,7 +4,7 @@ A cell's folder ``<sweep>/<cell>/`` holds everything about it, so the sweep's st
 disk and a killed driver loses nothing::
 
     cell.json         the cell (method, configuration, seed, overrides, budget; its paths, like every
-                      path these files store, relative to the repository: mrsan.commands.stored_paths)
+                      path these files store, relative to the repository: mrsan.stored_paths)
     experiment.yaml   the resolved experiment file the trainer reads (a curriculum cell's names the
                       policy of its source cell in train.init_actor_from)
     train/            the ``mrsan train`` run folder, the same for every trainer (mrsan.run_folder: run.json,
@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from mrsan.cli import INTERRUPTED
-from mrsan.commands.stored_paths import resolve_stored, stored_path, strip_checkout
+from mrsan.stored_paths import resolve_stored, stored_path, strip_checkout
 from mrsan.run_folder import POLICY_FILES, POLICY_META, RunFolder
 from mrsan.run_info import write_json
 from mrsan.sweep.grid import Cell, write_cell

@@ -15,7 +15,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from mrsan.commands.stored_paths import stored_path, stored_provenance
+from mrsan.stored_paths import stored_path, stored_provenance
 from mrsan.run_info import write_json
 from mrsan.typed_config import ConfigError
 from mrsan.sweep.cell import env_steps_done, holder, is_done, prepare, set_aside, stale_keys

@@ -14,9 +14,10 @@ their text, with the checkout's prefix removed (``<checkout>/results/x`` -> ``re
 Readers resolve a stored path with :func:`resolve_stored`: absolute (files written before this
 rule) as it is, relative against the repository root (or, failing that, the current folder).
 
-This module sits among the entry points (``mrsan/commands/``) on purpose: ``mrsan eval`` uses
-it to write ``run.json``, and an evaluation may run only hashed result code or entry points
-(``mrsan.run_info.ENTRY_POINTS``); it decides no number.
+Its own code decides no number, but ``mrsan eval`` uses it to write ``run.json``, and an
+evaluation runs only hashed result code or entry points, so it is listed with the hashed
+sources (``mrsan.run_info.RESULT_CODE_COMMON``). Training, sweeps, tables and the commands read
+it from here: the package root, below all of them.
 """
 
 from __future__ import annotations
