@@ -226,6 +226,8 @@ study-90: install
 demo: install
 	$(BIN)/mrsan render --seed 0 --out results/figures/demo.gif
 
-# numba's on-disk cache does not notice edits to kernels imported across modules.
+# numba's cache is keyed by the kernels' sources (mrsan/numba_cache.py), so an edit never runs
+# stale machine code; this removes the folders of older sources (and the bytecode caches).
 clean-cache:
 	find mrsan baselines -name '__pycache__' -type d -prune -exec rm -rf {} +
+	rm -rf .numba_cache

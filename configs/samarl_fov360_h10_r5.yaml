@@ -14,5 +14,3 @@ model:
   # own view through an ST-transformer of its own (README, Interpretations: "A centralized
   # critic that also reads the robot's own view").
   critic_kwargs: {local_extractor: st_transformer}
-train:
-  env_steps: 10000000

@@ -9,5 +9,3 @@ env:
   fov_deg: 360
   num_humans: 10
   num_robots: 5
-train:
-  env_steps: 10000000

@@ -1,6 +1,9 @@
 """mrsan: multi-robot cooperative socially-aware navigation (a SAMARL reimplementation)."""
 
+from mrsan.numba_cache import configure as _configure_numba_cache
+
 __version__ = "0.1.0"
+_configure_numba_cache()  # before any kernel is defined: a cache keyed by the kernels' sources
 
 
 def make_env(**overrides):

@@ -39,7 +39,7 @@ def file_sha256(path: str | Path) -> str:
 #: the sources that decide an evaluation's numbers: everything ``mrsan eval`` runs, common to
 #: every method (simulator, env, evaluation harness, configs) ...
 RESULT_CODE_COMMON = ("mrsan/__init__.py", "mrsan/sim/", "mrsan/env/", "mrsan/experiment.py",
-                      "mrsan/typed_config.py", "mrsan/run_info.py", "mrsan/stored_paths.py",
+                      "mrsan/typed_config.py", "mrsan/run_info.py", "mrsan/stored_paths.py", "mrsan/numba_cache.py",
                       "mrsan/eval/__init__.py",
                       "mrsan/eval/budget.py", "mrsan/eval/metrics.py", "mrsan/eval/policy.py",
                       "mrsan/eval/registry.py", "mrsan/eval/runner.py", "mrsan/eval/suites.py")

@@ -196,7 +196,8 @@ def stale_keys(cell: Cell, folder: Path) -> list[str]:
     its path (``<source cell>/train/<policy>``), so a clone in another folder is not stale. A
     learned method's ``model`` keys are compared as the trainer reads them, completed from the
     method's architecture (:func:`mrsan.table1_definition.with_method_model`): a config file that
-    stopped repeating its method's model keys trains the same run."""
+    stopped repeating its method's model keys trains the same run. A grid that sets the budget
+    (``env_steps``) passes it on the command line, so the file's ``train.env_steps`` is not compared."""
     import yaml
 
     from mrsan.sweep.grid import cell_experiment
@@ -212,6 +213,8 @@ def stale_keys(cell: Cell, folder: Path) -> list[str]:
         if method_model(exp.get("method")):
             exp = {**exp, "model": with_method_model(exp.get("method"), exp.get("model"))}
         flat = _flat(exp)
+        if cell.env_steps is not None:  # the grid's budget is passed as --env-steps: the file's is unused
+            flat.pop("train.env_steps", None)
         start = flat.get("train.init_actor_from")
         if start:
             flat["train.init_actor_from"] = "/".join(Path(str(start)).parts[-3:])
