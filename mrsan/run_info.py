@@ -47,6 +47,7 @@ RESULT_CODE_COMMON = ("mrsan/__init__.py", "mrsan/sim/", "mrsan/env/", "mrsan/ex
 RESULT_CODE_BY_KIND = {
     "orca": ("baselines/__init__.py", "baselines/orca.py"),
     "cadrl": ("baselines/__init__.py", "baselines/cadrl.py"),
+    "scripted": ("baselines/__init__.py", "baselines/scripted.py", "mrsan/eval/behaviour.py"),
     "learned": ("mrsan/eval/learned.py", "mrsan/marl/__init__.py", "mrsan/marl/checkpoint.py",
                 "mrsan/marl/policies.py", "mrsan/models/"),
 }

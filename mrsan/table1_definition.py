@@ -62,7 +62,7 @@ class Method:
     name: str
     #: which code decides its numbers: a key of ``mrsan.run_info.RESULT_CODE_BY_KIND``
     #: (``mrsan.commands.table1.method_kind`` derives it from the registry and checks this)
-    kind: Literal["orca", "cadrl", "learned"]
+    kind: Literal["orca", "cadrl", "scripted", "learned"]
     #: stem of its shipped checkpoints (None: needs none)
     stem: str | None = None
     #: the paper's Table I: success rate (%) and social score per PAPER_CONFIGS column
@@ -88,6 +88,9 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("samarl", "learned", "samarl",
            paper={"success_rate": (93, 89, 95), "social_score": (94, 85, 91)},
            model={"extractor": "st_transformer", "centralized_critic": True}),
+    # the hand-written FOV-limited reference (issue 28; baselines/scripted.py, docs/study_90deg.md):
+    # what a robot that reads only its own wedge, plus a memory it keeps itself, can reach
+    Method("scripted", "scripted"),
 )}
 #: the table's rows, in its order
 TABLE_METHODS: tuple[str, ...] = tuple(METHODS)

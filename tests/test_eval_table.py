@@ -250,3 +250,15 @@ def test_ordering_section_skips_missing_values_and_columns_outside_table1(tmp_pa
     # fov360_h5_r1 (a curriculum stage, no Table I column) is not compared; +20.0 with spread 1 each
     assert _ordering(md) == ["| SR | 90° 10&3 | SAMARL-PPO < SAMARL | +20.0 | [+17.7, +22.3] | 3 / 3 | holds |"]
     assert _ordering(md, "F_SC") == ["| F_SC | 90° 10&3 | SAMARL-PPO < SAMARL | +0.0 | [+0.0, +0.0] | 3 / 2 | no spread |"]
+
+
+def test_the_hand_written_reference_row_is_marked_and_explained(tmp_path):
+    dirs = [fake_eval(tmp_path / "a", "orca", "fov90_h10_r3", 0.0, -25.0),
+            fake_eval(tmp_path / "b", "scripted", "fov90_h10_r3", 0.854, 60.0)]
+    md = table_markdown(build_table(dirs, paper_grid=True))
+    row = next(line for line in md.splitlines() if line.startswith("| Hand-written (FOV)‡ |"))
+    assert "85.4 / —" in row and row.count("not evaluated yet") == 4
+    assert "‡ hand-designed reference row (`baselines/scripted.py`" in md
+    assert "$^\\ddagger$" in table_latex(build_table(dirs, paper_grid=True))
+    # a table without such a row carries no such footnote
+    assert "‡" not in table_markdown(build_table(dirs[:1], paper_grid=False))

@@ -66,7 +66,8 @@ def test_every_module_an_evaluation_runs_is_in_its_kinds_code_version(tmp_path):
     from mrsan.run_info import ENTRY_POINTS, result_code
 
     ck = ROOT / "results" / "checkpoints"
-    runs = [("orca", None), ("cadrl", ck / "cadrl_fov90_h10_r3.pt"), ("samarl", ck / "samarl_fov90_h10_r3.zip"),
+    runs = [("orca", None), ("scripted", None), ("cadrl", ck / "cadrl_fov90_h10_r3.pt"),
+            ("samarl", ck / "samarl_fov90_h10_r3.zip"),
             ("samarl-srnn", ck / "samarl_srnn_fov90_h10_r3.zip")]
     for i, (method, path) in enumerate(runs):
         args = ["eval", "--method", method, "--config", str(ROOT / "configs/env/fov90_h10_r3.yaml"),

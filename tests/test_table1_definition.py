@@ -61,7 +61,9 @@ def test_rows_kinds_stems_and_paper_numbers():
     from mrsan.commands.table1 import method_kind
     from mrsan.eval import registry
 
-    assert TABLE_METHODS == ("orca", "orca-full", "cadrl", "cadrl-full", "samarl-ppo", "samarl-srnn", "samarl")
+    assert TABLE_METHODS == ("orca", "orca-full", "cadrl", "cadrl-full", "samarl-ppo", "samarl-srnn", "samarl",
+                             "scripted")
+    assert registry.get("scripted").hand_designed and not registry.get("scripted").learned
     assert PAPER_ORDER == ("orca", "cadrl", "samarl-ppo", "samarl-srnn", "samarl")
     for name, spec in METHODS.items():
         assert method_kind(name) == spec.kind

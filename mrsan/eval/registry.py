@@ -28,7 +28,7 @@ land in the same Table I column. :func:`method_env` applies the overrides; the r
 and every command use it, so a variant never needs its own config file.
 
 User methods: ``register("mine", loader)`` with a callable or a ``"module:attr"`` string
-(and optionally ``env_overrides=``, ``label=``, ``learned=``).
+(and optionally ``env_overrides=``, ``label=``, ``learned=``, ``hand_designed=``).
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ class MethodSpec:
     label: str = ""  # display name in tables and figures
     learned: bool = False  # needs a checkpoint (trained method)
     privileged: bool = False  # a reference row that sees more than the FOV
+    hand_designed: bool = False  # a hand-written reference policy (neither learned nor a paper baseline)
 
     @property
     def display(self) -> str:
@@ -82,7 +83,7 @@ FULL_VIEW = {"perception": "full"}
 
 def register(name: str, loader: Union[str, Loader], *, env_overrides: dict[str, Any] | None = None,
              label: str = "", learned: bool = False, privileged: bool | None = None,
-             replace: bool = True) -> MethodSpec:
+             hand_designed: bool = False, replace: bool = True) -> MethodSpec:
     """Register (or replace) method ``name``; returns its spec."""
     if not name or not isinstance(name, str):
         raise ValueError(f"method name must be a non-empty string, got {name!r}")
@@ -91,7 +92,7 @@ def register(name: str, loader: Union[str, Loader], *, env_overrides: dict[str, 
     overrides = dict(env_overrides or {})
     if privileged is None:
         privileged = overrides.get("perception") == "full"
-    spec = MethodSpec(name, loader, overrides, label, learned, bool(privileged))
+    spec = MethodSpec(name, loader, overrides, label, learned, bool(privileged), bool(hand_designed))
     _REGISTRY[name] = spec
     return spec
 
@@ -131,8 +132,9 @@ def load_policy(name: str, checkpoint: str | None, env_cfg: EnvConfig):
 _MARL = "mrsan.eval.learned:load_policy"
 register("orca", "baselines.orca:load_policy", label="ORCA")
 register("orca-full", "baselines.orca:load_policy", env_overrides=FULL_VIEW, label="ORCA (full view)")
-register("scripted", "baselines.scripted:load_policy", label="Hand-written (FOV)")
-register("scripted-macro", "baselines.scripted:load_macro_policy", label="Hand-written (FOV, macro actions)")
+register("scripted", "baselines.scripted:load_policy", label="Hand-written (FOV)", hand_designed=True)
+register("scripted-macro", "baselines.scripted:load_macro_policy", label="Hand-written (FOV, macro actions)",
+         hand_designed=True)
 register("cadrl", "baselines.cadrl:load_policy", label="CADRL", learned=True)
 register("cadrl-full", "baselines.cadrl:load_policy", env_overrides=FULL_VIEW,
          label="CADRL (full view)", learned=True)

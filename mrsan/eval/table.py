@@ -125,7 +125,9 @@ class Table:
     def main_methods(self) -> list[str]:
         cols = self.main_configs()
         if not self.only_present and any(c in PAPER_CONFIGS for c in cols):
-            return [m for m in self.methods if m in TABLE_METHODS or any(self.get(m, c) for c in cols)]
+            # the paper's rows (and their privileged variants) stay; a reference row only where evaluated
+            return [m for m in self.methods
+                    if (m in TABLE_METHODS and not _hand_designed(m)) or any(self.get(m, c) for c in cols)]
         return [m for m in self.methods if any(self.seeds(m, c) for c in cols)]
 
     def get(self, method: str, config: str) -> Entry | None:
@@ -226,7 +228,14 @@ def _label(method: str) -> str:
         spec = registry.get(method)
     except ValueError:
         return method
-    return spec.display + ("†" if spec.privileged else "")
+    return spec.display + ("†" if spec.privileged else "") + ("‡" if spec.hand_designed else "")
+
+
+def _hand_designed(method: str) -> bool:
+    try:
+        return registry.get(method).hand_designed
+    except ValueError:
+        return False
 
 
 def _learned(method: str) -> bool:
@@ -361,6 +370,12 @@ def footnotes(table: Table) -> list[str]:
         "in parentheses, the number of seeds; a cell without shows its one checkpoint's value "
         "(its CI over test cases is in the raw metrics, one row per seed).",
     ]
+    if any(_hand_designed(m) for m in table.main_methods()):
+        notes.append("‡ hand-designed reference row (`baselines/scripted.py`; docs/study_90deg.md): a "
+                     "hand-written policy that reads only the robot's own observation plus a memory it "
+                     "keeps itself (turn in place at the start, a lane outside the humans' band, wait and "
+                     "dash into the goal), tuned on validation cases only; not learned. The paper has no "
+                     "such row.")
     for m in table.main_methods():
         if _learned(m):
             notes.append(f"Training budget, {_label(m).rstrip('†')} (env steps to the evaluated policy and the "
@@ -531,6 +546,7 @@ def table_csv(table: Table) -> str:
 def _tex(s: str) -> str:
     return (s.replace("\\", "\\textbackslash{}").replace("&", "\\&").replace("%", "\\%")
             .replace("_", "\\_").replace("#", "\\#").replace("°", "$^\\circ$").replace("†", "$^\\dagger$")
+            .replace("‡", "$^\\ddagger$")
             .replace("—", "--").replace("±", "$\\pm$"))
 
 
