@@ -204,6 +204,18 @@ study-90: install
 	  [ -f $$D/run_s$$k/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --seed $$k --out $$D/run_s$$k || exit 1; \
 	  [ -f $$D/eval_final_s$$k/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress --checkpoint $$D/run_s$$k/final \
 	    --config $(ST90)/bc-dagger5-only.yaml --out $$D/eval_final_s$$k || exit 1; done
+	@for k in 0 1 2; do D=$(ST90)/bc-dagger5-best; R=$$D/run$$( [ $$k = 0 ] || echo _s$$k ); E=$$D/eval_final$$( [ $$k = 0 ] || echo _s$$k ); \
+	  [ -f $$R/final/policy.zip ] || $(BIN)/mrsan train $$D.yaml --seed $$k --out $$R || exit 1; \
+	  [ -f $$E/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress --checkpoint $$R/final \
+	    --config $$D.yaml --out $$E || exit 1; \
+	  [ -f $$E/behaviour.json ] || $(BIN)/mrsan diagnose behaviour --method samarl --episodes 500 \
+	    --checkpoint $$R/final --config $$D.yaml --out $$E/behaviour.json || exit 1; done
+	@for k in 0 1 2; do D=$(ST90)/bc-dagger5-best-S4; C=$(ST90)/bc-dagger5-best-S4_s$$k.yaml; \
+	  [ -f $$D/run_s$$k/final/policy.zip ] || $(BIN)/mrsan train $$C --seed $$k --out $$D/run_s$$k || exit 1; \
+	  [ -f $$D/eval_final_s$$k/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
+	    --checkpoint $$D/run_s$$k/final --config $$C --out $$D/eval_final_s$$k || exit 1; \
+	  [ -f $$D/eval_final_s$$k/behaviour.json ] || $(BIN)/mrsan diagnose behaviour --method samarl --episodes 500 \
+	    --checkpoint $$D/run_s$$k/final --config $$C --out $$D/eval_final_s$$k/behaviour.json || exit 1; done
 	@[ -f $(ST90)/bc-dagger-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/run
 	@[ -f $(ST90)/bc-dagger-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger-only/run/final --config $(ST90)/bc-dagger-only.yaml --out $(ST90)/bc-dagger-only/eval_final
