@@ -195,6 +195,9 @@ study-90: install
 	  --set train.imitate_dagger=2 --set ppo.bc_coef=1.0
 	$(S90) --seeds 1 --label bc-dagger5-bc1 $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 \
 	  --set train.imitate_dagger=5 --set ppo.bc_coef=1.0
+	$(S90) --seeds 1 --label bc-dagger5-best-bc5 $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 \
+	  --set train.imitate_dagger=5 --set train.imitate_keep_best=true --set train.imitate_lr_schedule=cosine \
+	  --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0
 	@[ -f $(ST90)/bc-dagger5-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/run
 	@[ -f $(ST90)/bc-dagger5-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/eval_final
