@@ -105,7 +105,8 @@ def test_dagger_labels_the_states_the_actor_visits(tmp_path):
     venv.close()
 
 
-def test_behaviour_clone_on_a_fixed_target_learns_it(tmp_path):
+@pytest.mark.parametrize("schedule", ["constant", "cosine"])
+def test_behaviour_clone_on_a_fixed_target_learns_it(tmp_path, schedule):
     from mrsan.marl.train import _build_model
     from mrsan.marl.train_config import learned_method
     from mrsan.marl.vec_factory import make_vec_env
@@ -114,8 +115,10 @@ def test_behaviour_clone_on_a_fixed_target_learns_it(tmp_path):
     venv, model = _build_model(exp, learned_method(exp), make_vec_env(exp.env, 2, 1, "native"))
     demo = collect_demonstrations(exp.env, "scripted-macro", demonstration_seeds(3, 1))
     demo["actions"] = np.tile(np.array([[0.3, -0.2]], np.float32), (len(demo["actions"]), 1))
-    fit = behaviour_clone(model.policy, demo, epochs=30, learning_rate=3e-3, log_std=None)
-    assert fit["mse_after"] < 0.01 < fit["mse_before"]
+    fit = behaviour_clone(model.policy, demo, epochs=30, learning_rate=3e-3, log_std=None, lr_schedule=schedule)
+    assert fit["mse_after"] < 0.01 < fit["mse_before"] and fit["lr_schedule"] == schedule
+    if schedule == "cosine":  # the step size ends near 0: the last epochs barely move the loss
+        assert abs(fit["epoch_losses"][-1] - fit["epoch_losses"][-2]) < 1e-3
     venv.close()
 
 
@@ -223,22 +226,6 @@ def test_keep_best_keeps_the_clone_that_solved_most_of_its_cases(tmp_path, monke
     assert all(torch.equal(a, b) for a, b in zip(model.policy.actor_parameters(), clones[1]))
     assert not all(torch.equal(a, b) for a, b in zip(clones[1], clones[2]))
     assert data["episodes"] == 2 * 4  # the measuring rollout's labels join the demonstrations
-    venv.close()
-
-
-def test_a_cosine_schedule_fits_a_fixed_target_and_is_recorded(tmp_path):
-    from mrsan.marl.train import _build_model
-    from mrsan.marl.train_config import learned_method
-    from mrsan.marl.vec_factory import make_vec_env
-
-    exp = _experiment(tmp_path)
-    venv, model = _build_model(exp, learned_method(exp), make_vec_env(exp.env, 2, 1, "native"))
-    demo = collect_demonstrations(exp.env, "scripted-macro", demonstration_seeds(3, 1))
-    demo["actions"] = np.tile(np.array([[0.3, -0.2]], np.float32), (len(demo["actions"]), 1))
-    fit = behaviour_clone(model.policy, demo, epochs=30, learning_rate=3e-3, log_std=None, lr_schedule="cosine")
-    assert fit["mse_after"] < 0.01 < fit["mse_before"] and fit["lr_schedule"] == "cosine"
-    # the step size ends near 0: one more epoch at the schedule's end would move the loss by ~nothing
-    assert abs(fit["epoch_losses"][-1] - fit["epoch_losses"][-2]) < 1e-3
     venv.close()
 
 
