@@ -35,7 +35,8 @@ def kernel_sources(root: Path = ROOT) -> list[Path]:
 
 
 def source_key(root: Path = ROOT) -> str:
-    """A hash of the kernels' sources (paths and contents) and of the Python and numba versions."""
+    """A hash of the kernels' sources (paths and contents) and of the Python version (numba's own
+    index already checks numba's version)."""
     h = hashlib.sha256(f"{sys.version_info[:2]}".encode())
     for path in kernel_sources(root):
         h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")

@@ -422,3 +422,22 @@ def test_a_cell_another_live_process_holds_is_left_to_it_not_failed(tmp_path):
     assert done.returncode == 0, done.stderr
     assert f"running in another process: {cell.name} (rerun once it ends)" in done.stdout
     assert not (folder / "train").exists()
+
+
+def test_the_files_budget_is_not_compared_where_the_grid_sets_the_budget(tmp_path):
+    """A grid's env_steps goes to `mrsan train --env-steps`, so a config that stops naming a budget
+    of its own (the column configs dropped train.env_steps: 1e7) leaves its done cells current."""
+    from mrsan.sweep.cell import prepare, stale_keys
+
+    for env_steps, stale in ((200, []), (None, ["train.env_steps: 200 -> '(unset)'"])):
+        root = tmp_path / str(env_steps)
+        grid = tiny_grid(root, methods=["samarl"], seeds=[0], **({"env_steps": env_steps} if env_steps else {}))
+        cell = expand(load_grid(grid), grid)[0]
+        folder = root / "s" / cell.name
+        prepare(cell, folder)
+        _fake_done(folder)
+        config = root / "configs" / "samarl_tiny.yaml"
+        data = yaml.safe_load(config.read_text())
+        del data["train"]["env_steps"]
+        config.write_text(yaml.safe_dump(data))
+        assert stale_keys(expand(load_grid(grid), grid)[0], folder) == stale
