@@ -235,7 +235,7 @@ study-90: install
 	  gamma995=$(ST90)/gamma995/samarl_S3_s0 bc-dagger-s0=$(ST90)/bc-dagger/samarl_S3_s0 bc-dagger-s1=$(ST90)/bc-dagger/samarl_S3_s1 \
 	  bc-arena=$(ST90)/bc-arena/samarl_S3_s0 bc-arena-zone=$(ST90)/bc-arena-zone/samarl_S3_s0 \
 	  bc-dagger-bc1=$(ST90)/bc-dagger-bc1/samarl_S3_s0 bc-dagger-bc1-adamfix=$(ST90)/bc-dagger-bc1-adamfix/samarl_S3_s0 \
-	  bc-dagger5-bc1=$(ST90)/bc-dagger5-bc1/samarl_S3_s0
+	  bc-dagger5-bc1=$(ST90)/bc-dagger5-bc1/samarl_S3_s0 bc-dagger5-best-bc5=$(ST90)/bc-dagger5-best-bc5/samarl_S3_s0
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
