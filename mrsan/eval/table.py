@@ -223,35 +223,36 @@ def build_table(folders: list[str | Path], labels: dict[str, tuple[str, str]] | 
 
 
 # ------------------------------------------------------------------ cell helpers
-def _label(method: str) -> str:
+def _spec(method: str) -> registry.MethodSpec | None:
+    """The method's registry entry (None: a method this process has not registered)."""
     try:
-        spec = registry.get(method)
+        return registry.get(method)
     except ValueError:
+        return None
+
+
+def _label(method: str) -> str:
+    spec = _spec(method)
+    if spec is None:
         return method
     return spec.display + ("†" if spec.privileged else "") + ("‡" if spec.hand_designed else "")
 
 
 def _hand_designed(method: str) -> bool:
-    try:
-        return registry.get(method).hand_designed
-    except ValueError:
-        return False
+    spec = _spec(method)
+    return spec is not None and spec.hand_designed
 
 
 def _learned(method: str) -> bool:
-    try:
-        return registry.get(method).learned
-    except ValueError:
-        return True
+    spec = _spec(method)
+    return spec is None or spec.learned  # an unregistered method is taken for a learned one
 
 
 def missing_text(method: str) -> str:
     """A learned method without a (shipped) checkpoint is "not trained yet"; a baseline or a
     privileged variant that reuses another row's checkpoint is "not evaluated yet"."""
-    try:
-        privileged = registry.get(method).privileged
-    except ValueError:
-        privileged = False
+    spec = _spec(method)
+    privileged = spec is not None and spec.privileged
     return "not trained yet" if _learned(method) and not privileged else "not evaluated yet"
 
 
