@@ -53,13 +53,14 @@ class DummyRobotEnv(gym.Env):
         return self._obs(), reward, False, self._t >= self._len, {}
 
 
-def _model(actor_cls, centralized=True, n_steps=64, critic_local=None, **ppo_kwargs):
+def _model(actor_cls, centralized=True, n_steps=64, critic_local=None, reads_actor=False, **ppo_kwargs):
     env = DummyVecEnv([lambda: DummyRobotEnv(0)])
     policy_kwargs = dict(
         features_extractor_class=actor_cls,
         features_extractor_kwargs=SMALL[actor_cls],
         centralized_critic=centralized,
         net_arch=dict(pi=[32], vf=[32]),
+        critic_reads_actor_features=reads_actor,
     )
     if centralized:
         policy_kwargs["critic_extractor_kwargs"] = dict(net_arch=(64, 48))
@@ -357,3 +358,49 @@ def test_compile_chooses_the_extractors_that_gain(actor_cls, centralized, critic
     policy = _model(actor_cls, centralized=centralized, critic_local=critic_local).policy
     assert compile_extractors(policy) == compiled
     assert len(policy.__dict__.get("_training_extractors") or {}) == len(compiled)
+
+
+# --- the critic reading the actor's view features (issue 29) ------------------------------
+
+def test_critic_reading_the_actors_features_uses_them_detached_and_owns_no_view_extractor():
+    policy = _model(STTransformer, reads_actor=True).policy
+    assert isinstance(policy.vf_features_extractor, GlobalMLPExtractor) and policy.vf_features_extractor.local is None
+    # its value MLP reads the joint-state features and the actor's
+    assert policy.mlp_extractor.value_net[0].in_features == 48 + 32
+    obs = _obs_batch()
+    with torch.no_grad():  # the value depends on the actor's extractor (a local key changes it) ...
+        other = _obs_batch(seed=2)
+        local_changed = {k: (obs[k] if k == GLOBAL_KEY else other[k]) for k in obs}
+        assert (policy.predict_values(local_changed) != policy.predict_values(obs)).any()
+        values, _, _ = policy.evaluate_actions(obs, torch.zeros(8, 2))
+        torch.testing.assert_close(values, policy.predict_values(obs), rtol=0, atol=0)
+        _, rollout_values, _ = policy(obs, deterministic=True)
+        torch.testing.assert_close(rollout_values, values, rtol=0, atol=0)
+    # ... but no value gradient reaches the actor, and the actor's and critic's parameters stay apart
+    policy.zero_grad(set_to_none=True)
+    values, _, _ = policy.evaluate_actions(obs, torch.zeros(8, 2))
+    values.sum().backward()
+    assert all(p.grad is None for p in policy.actor_parameters())
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in policy.critic_parameters())
+    actor = {id(p) for p in policy.actor_parameters()}
+    critic = {id(p) for p in policy.critic_parameters()}
+    assert actor.isdisjoint(critic) and actor | critic == {id(p) for p in policy.parameters()}
+
+
+def test_critic_reading_the_actors_features_trains_saves_and_loads(tmp_path):
+    model = _model(STTransformer, reads_actor=True)
+    model.learn(64)
+    obs = _obs_batch()
+    with torch.no_grad():
+        act, val = model.policy.actor_forward(obs), model.policy.predict_values(obs)
+    model.policy.save(str(tmp_path / "policy.pt"))
+    alone = MAPPOPolicy.load(str(tmp_path / "policy.pt"), device="cpu")
+    assert alone.critic_reads_actor_features
+    with torch.no_grad():
+        torch.testing.assert_close(alone.actor_forward(obs), act, rtol=0, atol=0)
+        torch.testing.assert_close(alone.predict_values(obs), val, rtol=0, atol=0)
+
+
+def test_critic_reading_the_actors_features_needs_a_centralized_critic():
+    with pytest.raises(ValueError, match="centralized_critic"):
+        _model(STTransformer, centralized=False, reads_actor=True)

@@ -125,6 +125,32 @@ def test_bad_train_key_is_a_clear_error(tmp_path):
         train(load_experiment(cfg), tmp_path / "run")
 
 
+def test_a_critic_reading_the_actors_features_trains_from_its_config_key(tmp_path):
+    """``model.critic_kwargs: {local_extractor: actor}``: a short real run, the policy as asked."""
+    from mrsan.marl.checkpoint import load_policy_checkpoint
+
+    cfg = write_config(tmp_path, model={"extractor": "mlp", "critic_kwargs": {"local_extractor": "actor"}},
+                       train={"env_steps": 600, "eval_every_env_steps": 300, "eval_episodes": 2})
+    out = train(load_experiment(cfg), tmp_path / "run")
+    policy, _meta = load_policy_checkpoint(out / "final")
+    assert policy.critic_reads_actor_features and policy.vf_features_extractor.local is None
+
+
+@pytest.mark.parametrize("model,match", [
+    ({"centralized_critic": False, "critic_kwargs": {"local_extractor": "actor"}},
+     "local_extractor='actor' needs model.centralized_critic: true"),
+    ({"critic_kwargs": {"local_extractor": "actor", "local_extractor_kwargs": {"d_model": 8}}},
+     "local_extractor_kwargs=.*cannot go with local_extractor='actor'"),
+])
+def test_a_critic_reading_the_actors_features_refuses_what_cannot_go_with_it(tmp_path, model, match):
+    from mrsan.marl.train_config import learned_method
+
+    exp = load_experiment(write_config(tmp_path, model=model))
+    with pytest.raises(ConfigError, match=match) as err:
+        learned_method(exp)
+    assert "\n" not in str(err.value)
+
+
 @pytest.mark.parametrize("robots,humans,backend", [(3, 0, "supersuit"), (1, 0, "native"), (1, 3, "supersuit")])
 def test_robots_only_and_single_robot_worlds_train_and_validate(tmp_path, robots, humans, backend):
     """Episodes end (time limit 5 s) several times inside the budget: no reshape of empty humans."""

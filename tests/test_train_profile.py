@@ -47,3 +47,18 @@ def test_multiply_adds_of_a_product_are_counted_as_torch_counts_them():
         torch.addmm(bias, a, b)
     assert _macs_of("addmm", (bias.shape, a.shape, b.shape)) * 2 == fc.get_total_flops()
     assert _macs_of("bmm", ((2, 5, 7), (2, 7, 3))) == 2 * 5 * 7 * 3
+
+
+def test_a_critic_reading_the_actors_features_counts_only_its_own_work(tiny_config, tmp_path):
+    """Issue 29: the critic without an ST-transformer of its own costs a fraction of the one with it."""
+    data = yaml.safe_load(open(tiny_config))
+    data["model"]["critic_kwargs"] = {"local_extractor": "actor"}
+    shared = tmp_path / "shared.yaml"
+    shared.write_text(yaml.safe_dump(data))
+    own = profile(tiny_config, iterations=1, threads=1, backend="native", timing_s=0.01)
+    reads = profile(str(shared), iterations=1, threads=1, backend="native", timing_s=0.01)
+    assert reads["multiply_adds_per_sample"]["actor"] == own["multiply_adds_per_sample"]["actor"]
+    for pass_ in ("forward", "forward_backward"):
+        assert (reads["multiply_adds_per_sample"]["critic"][pass_]
+                < 0.5 * own["multiply_adds_per_sample"]["critic"][pass_])
+    assert reads["multiply_adds_per_env_step"]["total"] < own["multiply_adds_per_env_step"]["total"]

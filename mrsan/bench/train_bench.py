@@ -4,7 +4,7 @@ Runs ``mrsan.marl.train.train`` on 90° 10&3 (no validation, no mid-run checkpoi
 process for the MLP extractor (the default model with ``extractor: mlp``: the yardstick)
 and for each learned method's Table I configuration as it is trained (its
 ``configs/<method>_fov90_h10_r3.yaml``: SAMARL with its ST critic, SAMARL-SRNN, SAMARL-PPO),
-with the defaults of ``mrsan train``
+plus, on request (``--cases``), variants of them (:data:`CASE_MODEL`), with the defaults of ``mrsan train``
 (``--compile`` sets ``train.compile``), and reports env-steps/s (one Δt of the team)
 after the first rollout and update (the rate a long run trains at; one-time costs such as
 compiling are left out, and the whole-run rate is given beside it), agent-steps/s and the
@@ -27,7 +27,16 @@ from mrsan.run_info import write_json
 
 #: case -> the Table I config it trains (None: the default model with the MLP extractor)
 CASES = {"mlp": None, "samarl": "configs/samarl_fov90_h10_r3.yaml",
-         "samarl-srnn": "configs/samarl_srnn_fov90_h10_r3.yaml", "samarl-ppo": "configs/samarl_ppo_fov90_h10_r3.yaml"}
+         "samarl-srnn": "configs/samarl_srnn_fov90_h10_r3.yaml", "samarl-ppo": "configs/samarl_ppo_fov90_h10_r3.yaml",
+         "samarl-shared-view": "configs/samarl_fov90_h10_r3.yaml"}
+#: model keys a case sets over its config (a variant, measured beside the config as trained)
+CASE_MODEL = {
+    # issue 29: the critic reads the actor's view features (detached) instead of running an
+    # ST-transformer of its own over the same view
+    "samarl-shared-view": {"critic_kwargs": {"local_extractor": "actor"}},
+}
+#: the cases a run measures when ``--cases`` is not given: the Table I configurations
+DEFAULT_CASES = ("mlp", "samarl", "samarl-srnn", "samarl-ppo")
 
 
 def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False):
@@ -40,6 +49,8 @@ def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path
                 "model": {"extractor": "mlp", "centralized_critic": True}}
     else:
         data = yaml.safe_load((repository_root() / CASES[case]).read_text())
+    if case in CASE_MODEL:
+        data["model"] = dict(data.get("model") or {}) | CASE_MODEL[case]
     data["train"] = dict(data.get("train") or {}) | {
         "env_steps": env_steps, "eval_episodes": 0, "checkpoint_minutes": 1e6, "progress_bar": False,
         "vec_backend": backend, "torch_threads": threads}
@@ -72,14 +83,15 @@ def run_train_bench(args: argparse.Namespace) -> int:
     backends = [b for b in (getattr(args, "backends", None) or "supersuit,native").split(",") if b]
     threads = int(getattr(args, "threads", None) or 1)
     compiled = bool(getattr(args, "compile", False))
-    cases = [c for c in (getattr(args, "cases", None) or ",".join(CASES)).split(",") if c]
+    cases = [c for c in (getattr(args, "cases", None) or ",".join(DEFAULT_CASES)).split(",") if c]
     unknown = [c for c in cases if c not in CASES]
     if unknown:
         raise ValueError(f"--cases: {unknown[0]!r} is not a case; choose from {', '.join(CASES)}")
     status = sys.stderr if getattr(args, "json", False) else sys.stdout  # --json: stdout is JSON only
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
                "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads,
-               "compile": compiled, "configs": {k: v for k, v in CASES.items() if v}, "runs": []}
+               "compile": compiled, "configs": {k: v for k, v in CASES.items() if v and k in cases},
+               "model_overrides": {k: v for k, v in CASE_MODEL.items() if k in cases}, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for backend in backends:
@@ -94,7 +106,8 @@ def run_train_bench(args: argparse.Namespace) -> int:
                           "(raise --env-steps)", file=status)
                     steady = info["env_steps_per_s"]
                 rates[case] = steady
-                results["runs"].append({"case": case, "config": CASES[case], "extractor": exp.sections.get("model", {}).get("extractor", "st_transformer"),
+                results["runs"].append({"case": case, "config": CASES[case], "model_overrides": CASE_MODEL.get(case),
+                                        "extractor": exp.sections.get("model", {}).get("extractor", "st_transformer"),
                                         "backend": backend,
                                         "env_steps": info["env_steps"], "wall_s": info["wall_s"],
                                         "env_steps_per_s": steady, "agent_steps_per_s": steady * 3,

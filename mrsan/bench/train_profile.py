@@ -137,8 +137,14 @@ def count_multiply_adds(model, obs) -> dict:
     def actor_out():
         return policy.action_net(policy.mlp_extractor.forward_actor(policy.pi_features_extractor(obs_t)))
 
+    # a critic that reads the actor's view features (detached) adds no work of its own for them:
+    # they are computed once, outside the count, and the actor's count has them
+    with torch.no_grad():
+        actor_features = policy.pi_features_extractor(obs_t) if policy.critic_reads_actor_features else None
+
     def critic_out():
-        return policy.value_net(policy.mlp_extractor.forward_critic(policy.vf_features_extractor(obs_t)))
+        vf = policy.critic_input(policy.vf_features_extractor(obs_t), actor_features)
+        return policy.value_net(policy.mlp_extractor.forward_critic(vf))
 
     was = policy.training
     policy.set_training_mode(True)

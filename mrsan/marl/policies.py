@@ -10,6 +10,12 @@
 ``centralized_critic=False`` gives the SAMARL-PPO row: the critic is a separate
 extractor of the actor's class on the local observation.
 
+``critic_reads_actor_features=True`` (config: ``model.critic_kwargs: {local_extractor: actor}``;
+issue 29) gives the centralized critic the actor's view features, detached, beside its own
+extractor's output, instead of a second extractor of its own over the same view: the actor's
+extractor runs once per sample for both heads, the value loss never reaches the actor's
+parameters, and the critic's trainable parameters are its joint-state extractor and heads.
+
 Execution needs only the local keys: :meth:`MAPPOPolicy.actor_forward` takes a dict of
 local tensors, :meth:`MAPPOPolicy.predict_local` takes numpy, and
 :meth:`MAPPOPolicy.actor_module` returns an :class:`ActorModule` (an ``nn.Module``
@@ -85,6 +91,8 @@ class MAPPOPolicy(ActorCriticPolicy):
         SAMARL-PPO row (critic = a separate copy of the actor's extractor class).
     :param action_mean: ``linear`` (SB3's: the action head's output is the mean) or ``disc``
         (the mean is bounded to the unit disc, see ``DiscMean``).
+    :param critic_reads_actor_features: the critic's input is its extractor's output and the
+        actor extractor's features, detached (needs ``centralized_critic``; see the module doc).
 
     ``share_features_extractor`` must stay False (actor and critic never share parameters).
     """
@@ -112,9 +120,14 @@ class MAPPOPolicy(ActorCriticPolicy):
         critic_extractor_kwargs: dict[str, Any] | None = None,
         centralized_critic: bool = True,
         action_mean: str = "linear",
+        critic_reads_actor_features: bool = False,
     ):
         if share_features_extractor:
             raise ValueError("MAPPOPolicy never shares the features extractor between actor and critic")
+        if critic_reads_actor_features and not centralized_critic:
+            raise ValueError("critic_reads_actor_features needs centralized_critic=True (a local critic reading "
+                             "only the actor's detached features could not learn features of its own)")
+        self.critic_reads_actor_features = bool(critic_reads_actor_features)
         # plain attributes, read by _build() (which ActorCriticPolicy.__init__ calls)
         self.critic_extractor_class = critic_extractor_class
         self.critic_extractor_kwargs = critic_extractor_kwargs
@@ -160,7 +173,7 @@ class MAPPOPolicy(ActorCriticPolicy):
     def _build_mlp_extractor(self) -> None:
         # SB3's MlpExtractor assumes one feature width; build the value side on the critic's.
         pi_dim = self.pi_features_extractor.features_dim
-        vf_dim = self.vf_features_extractor.features_dim
+        vf_dim = self.vf_features_extractor.features_dim + (pi_dim if self.critic_reads_actor_features else 0)
         self.mlp_extractor = MlpExtractor(pi_dim, net_arch=self.net_arch, activation_fn=self.activation_fn, device=self.device)
         if vf_dim != pi_dim:
             vf_side = MlpExtractor(vf_dim, net_arch=self.net_arch, activation_fn=self.activation_fn, device=self.device)
@@ -183,6 +196,7 @@ class MAPPOPolicy(ActorCriticPolicy):
                 critic_extractor_kwargs=self.critic_extractor_kwargs,
                 centralized_critic=self.centralized_critic,
                 action_mean=self.action_mean,
+                critic_reads_actor_features=self.critic_reads_actor_features,
             )
         )
         return data
@@ -216,14 +230,33 @@ class MAPPOPolicy(ActorCriticPolicy):
         self.__dict__["_training_extractors"] = dict(twins)
 
     def extract_features(self, obs, features_extractor: BaseFeaturesExtractor | None = None):
-        twins = self.__dict__.get("_training_extractors")
-        if not twins:
+        """``(actor features, critic input)``, or one of them for ``features_extractor`` =
+        the actor's or the critic's extractor. The critic's input is its extractor's output,
+        followed by the actor's features (detached) under ``critic_reads_actor_features``."""
+        twins = self.__dict__.get("_training_extractors") or {}
+        if not twins and not self.critic_reads_actor_features:
             return super().extract_features(obs, features_extractor)
         pre = preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
         run = lambda m: twins.get(id(m), m)(pre)  # noqa: E731
-        if features_extractor is not None:
+        if features_extractor is not None and features_extractor is not self.vf_features_extractor:
             return run(features_extractor)
-        return run(self.pi_features_extractor), run(self.vf_features_extractor)
+        pi = run(self.pi_features_extractor) if (features_extractor is None or self.critic_reads_actor_features) else None
+        vf = self.critic_input(run(self.vf_features_extractor), pi)
+        return (pi, vf) if features_extractor is None else vf
+
+    def critic_input(self, critic_features: torch.Tensor, actor_features: torch.Tensor | None) -> torch.Tensor:
+        """What the critic's MLP reads: its extractor's features, and under
+        ``critic_reads_actor_features`` the actor's features detached (no value gradient
+        reaches the actor)."""
+        if not self.critic_reads_actor_features:
+            return critic_features
+        return torch.cat([critic_features, actor_features.detach()], dim=-1)
+
+    def predict_values(self, obs) -> torch.Tensor:
+        if not self.critic_reads_actor_features:
+            return super().predict_values(obs)
+        latent_vf = self.mlp_extractor.forward_critic(self.extract_features(obs, self.vf_features_extractor))
+        return self.value_net(latent_vf)
 
     # --- parameter groups ---------------------------------------------------------
 

@@ -43,7 +43,7 @@ from mrsan.marl.mappo import MAPPO, TrainingDiverged
 from mrsan.marl.checkpoint import POLICY_FILE, export_policy
 from mrsan.marl.compiled import compile_extractors
 from mrsan.marl.policies import MAPPOPolicy
-from mrsan.marl.train_config import LearnedMethod, PPOConfig, TrainConfig, learned_method, with_added_keys
+from mrsan.marl.train_config import CRITIC_READS_ACTOR, LearnedMethod, PPOConfig, TrainConfig, learned_method, with_added_keys
 from mrsan.env.validation import validation_seeds
 from mrsan.marl.vec_factory import make_vec_env
 from mrsan.marl.warm_start import init_actor_from
@@ -69,8 +69,13 @@ def policy_kwargs(method: LearnedMethod) -> dict:
                   action_mean=m.action_mean,
                   # one multi-tensor Adam step instead of a Python loop over ~100 small tensors
                   optimizer_kwargs=dict(foreach=True))
-    if m.critic_kwargs:
-        kwargs["critic_extractor_kwargs"] = dict(m.critic_kwargs)
+    critic = dict(m.critic_kwargs)
+    if critic.get("local_extractor") == CRITIC_READS_ACTOR:  # the actor's view features, not a second extractor
+        del critic["local_extractor"]
+        critic.pop("local_extractor_kwargs", None)  # empty (train_config refuses any other)
+        kwargs["critic_reads_actor_features"] = True
+    if critic:
+        kwargs["critic_extractor_kwargs"] = critic
     return kwargs
 
 

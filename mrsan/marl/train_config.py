@@ -192,11 +192,30 @@ class LearnedMethod:
     train: TrainConfig
 
 
+#: ``model.critic_kwargs.local_extractor`` value by which the centralized critic reads the
+#: actor's view features (detached) instead of an extractor of its own over the same view
+CRITIC_READS_ACTOR = "actor"
+
+
+def _check_critic_kwargs(model: ModelConfig) -> None:
+    critic = model.critic_kwargs
+    if critic.get("local_extractor") != CRITIC_READS_ACTOR:
+        return
+    if not model.centralized_critic:
+        raise ConfigError(f"model.critic_kwargs.local_extractor={CRITIC_READS_ACTOR!r} needs model.centralized_critic: "
+                          "true (a local critic would read nothing but the actor's detached features)")
+    if critic.get("local_extractor_kwargs"):
+        raise ConfigError(f"model.critic_kwargs.local_extractor_kwargs={critic['local_extractor_kwargs']!r} cannot go "
+                          f"with local_extractor={CRITIC_READS_ACTOR!r} (the critic reuses the actor's extractor as it "
+                          "is); drop it")
+
+
 def learned_method(exp: Experiment) -> LearnedMethod:
     method = LearnedMethod(exp.parse("model", lambda s: from_mapping(ModelConfig, with_method_model(exp.method, s),
                                                                      "model.")),
                            exp.parse("ppo", ppo_config),
                            exp.parse("train", lambda s: from_mapping(TrainConfig, s, "train.")))
+    _check_critic_kwargs(method.model)
     if method.ppo.bc_coef > 0 and not method.train.imitate:
         raise ConfigError(f"{exp.path}: ppo.bc_coef={method.ppo.bc_coef} needs demonstrations; set train.imitate "
                           "(e.g. scripted-macro) or ppo.bc_coef: 0")

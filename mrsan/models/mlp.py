@@ -90,7 +90,9 @@ class GlobalMLPExtractor(BaseFeaturesExtractor):
         global state (joint state + the agent's own view); None (default): ``global`` only
     :param local_extractor: instead of that MLP, an actor extractor by config name
         (``st_transformer``, ``srnn``, ``mlp``; its own parameters, never the actor's) over
-        the local observation, with ``local_extractor_kwargs``; exclusive with ``local_net_arch``
+        the local observation, with ``local_extractor_kwargs``; exclusive with ``local_net_arch``.
+        (``model.critic_kwargs.local_extractor: actor`` never reaches this class: the policy then
+        feeds the critic the actor's features, ``MAPPOPolicy(critic_reads_actor_features=True)``)
     """
 
     def __init__(
