@@ -80,10 +80,25 @@ def _instrument(model, venv, timers: Timers) -> None:
     """Wrap the parts of one iteration in timers (instance attributes only; nothing global
     except the env class's ``step``, restored by the caller)."""
     policy = model.policy
-    phase = lambda m: "update" if m.training else "rollout"  # noqa: E731  SB3 sets the mode per phase
+    inside_values = [False]  # in SB3's predict_values (the rollout's bootstrap values), not in forward
+
+    def bucket(module, name: str) -> str:
+        phase = "update" if module.training else "rollout"  # SB3 sets the mode per phase
+        return f"{phase}: {name} extractor" + (" (bootstrap values)" if inside_values[0] else "")
+
     for name, extractor in (("actor", policy.pi_features_extractor), ("critic", policy.vf_features_extractor)):
-        extractor.forward = timers.wrap(extractor.forward, lambda m=extractor, n=name: f"{phase(m)}: {n} extractor")
+        extractor.forward = timers.wrap(extractor.forward, lambda m=extractor, n=name: bucket(m, n))
     policy.forward = timers.wrap(policy.forward, "rollout: policy forward (total)")
+    predict_values = policy.predict_values
+
+    def flagged_predict_values(*args, **kwargs):
+        inside_values[0] = True
+        try:
+            return predict_values(*args, **kwargs)
+        finally:
+            inside_values[0] = False
+
+    policy.predict_values = timers.wrap(flagged_predict_values, "rollout: bootstrap values (total)")
     policy.evaluate_actions = timers.wrap(policy.evaluate_actions, "update: forward (total)")
     policy.optimizer.step = timers.wrap(policy.optimizer.step, "update: optimizer steps")
     inner = venv.venv  # below VecNormalize: the vec backend (SuperSuit or native)
@@ -105,8 +120,10 @@ def _split(timers: Timers, iterations: int) -> list[dict]:
         ("rollout: critic extractor", g("rollout: critic extractor")),
         ("rollout: heads and sampling", g("rollout: policy forward (total)") - g("rollout: actor extractor")
          - g("rollout: critic extractor")),
+        ("rollout: bootstrap values (SB3's predict_values: truncated episodes, the rollout's end)",
+         g("rollout: bootstrap values (total)")),
         ("rollout: SB3 (VecNormalize, buffer, callbacks)", g("rollout (total)") - g("rollout: vec env step (total)")
-         - g("rollout: policy forward (total)")),
+         - g("rollout: policy forward (total)") - g("rollout: bootstrap values (total)")),
         ("update: actor extractor forward", g("update: actor extractor")),
         ("update: critic extractor forward", g("update: critic extractor")),
         ("update: heads and log-probabilities", g("update: forward (total)") - g("update: actor extractor")

@@ -253,10 +253,14 @@ class MAPPOPolicy(ActorCriticPolicy):
         return torch.cat([critic_features, actor_features.detach()], dim=-1)
 
     def predict_values(self, obs) -> torch.Tensor:
+        """The values, eagerly as SB3 computes them (never through the training twins: SB3
+        calls this on batches of any size, the truncated episodes' last states, on which a
+        static-shape compiled twin would recompile)."""
         if not self.critic_reads_actor_features:
             return super().predict_values(obs)
-        latent_vf = self.mlp_extractor.forward_critic(self.extract_features(obs, self.vf_features_extractor))
-        return self.value_net(latent_vf)
+        pre = preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
+        vf = self.critic_input(self.vf_features_extractor(pre), self.pi_features_extractor(pre))
+        return self.value_net(self.mlp_extractor.forward_critic(vf))
 
     # --- parameter groups ---------------------------------------------------------
 
