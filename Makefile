@@ -185,6 +185,9 @@ S90 := $(BIN)/mrsan bench learn --stages S3 --runs $(ST90) --out results/bench/s
 ARENA := --set "model.extractor_kwargs={arena_features: true}"
 BC := --set train.imitate=scripted-macro
 ZONE := --set env.macro_turn_zone=0.2
+# the kept DAgger clone: 200 demonstration episodes, 5 DAgger rounds, every clone measured and the best kept
+BEST_CLONE := --set train.imitate_episodes=200 --set train.imitate_dagger=5 --set train.imitate_keep_best=true \
+  --set train.imitate_lr_schedule=cosine
 study-90: install
 	@for c in fov90_h10_r3 fov90_h10_r5 fov360_h10_r5; do [ -f $(ST90)/scripted_$$c/summary.json ] || \
 	  $(BIN)/mrsan eval --method scripted --config configs/env/$$c.yaml --out $(ST90)/scripted_$$c --no-progress || exit 1; done
@@ -198,6 +201,10 @@ study-90: install
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5 $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 \
 	  --set train.imitate_dagger=5 --set train.imitate_keep_best=true --set train.imitate_lr_schedule=cosine \
 	  --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0
+	$(S90) --seeds 2 --label bc-dagger5-best-bc5-lin $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
+	  --set train.imitate_log_std=-2.0 --set ppo.lr_schedule=linear
+	$(S90) --seeds 1 --label bc-dagger5-best-bc5-potential $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
+	  --set train.imitate_log_std=-2.0 --set env.progress_shaping=potential
 	@[ -f $(ST90)/bc-dagger5-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/run
 	@[ -f $(ST90)/bc-dagger5-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/eval_final
