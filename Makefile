@@ -243,6 +243,10 @@ study-90: install
 	  bc-arena=$(ST90)/bc-arena/samarl_S3_s0 bc-arena-zone=$(ST90)/bc-arena-zone/samarl_S3_s0 \
 	  bc-dagger-bc1=$(ST90)/bc-dagger-bc1/samarl_S3_s0 bc-dagger-bc1-adamfix=$(ST90)/bc-dagger-bc1-adamfix/samarl_S3_s0 \
 	  bc-dagger5-bc1=$(ST90)/bc-dagger5-bc1/samarl_S3_s0 bc-dagger5-best-bc5=$(ST90)/bc-dagger5-best-bc5/samarl_S3_s0
+	$(BIN)/mrsan plot curves --out results/figures/study90_s3_ppo_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r3_s$(s)/train) \
+	  bc-dagger5-best-bc5=$(ST90)/bc-dagger5-best-bc5/samarl_S3_s0 \
+	  $(foreach s,0 1,bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$(s)) \
+	  bc-dagger5-best-bc5-potential=$(ST90)/bc-dagger5-best-bc5-potential/samarl_S3_s0
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
