@@ -44,6 +44,10 @@ def test_train_bench_rate_leaves_out_the_first_rollout_and_update(tmp_path):
     assert steady_env_steps_per_s(csv) == 2000 / 4
     csv.write_text("time/iterations,time/env_steps,time/time_elapsed\n1,1000,2\n2,2000,33\n")
     assert steady_env_steps_per_s(csv) is None
+    # with SB3's fps (nanosecond timers) the elapsed time is total_timesteps / fps, not whole seconds
+    csv.write_text("time/env_steps,time/total_timesteps,time/fps,time/time_elapsed\n"
+                   "1000,3000,1500,2\n2000,6000,200,30\n3000,9000,290,31\n4000,12000,375,32\n")
+    assert steady_env_steps_per_s(csv) == pytest.approx(2000 / (12000 / 375 - 6000 / 200))
 
 
 def test_bench_out_refuses_a_folder_before_it_runs(tmp_path):

@@ -63,17 +63,27 @@ def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path
 
 def steady_env_steps_per_s(progress_csv: Path) -> float | None:
     """Env-steps/s from SB3's log rows after the first rollout and update, i.e. without the
-    one-time costs (imports, building, compiling), from ``time/env_steps`` and
-    ``time/time_elapsed`` (whole seconds; the window is tens of seconds). None for a run of
-    fewer than 3 rollouts."""
+    one-time costs (imports, building, compiling). None for a run of fewer than 3 rollouts.
+
+    The elapsed time of a row is ``time/total_timesteps / time/fps``: SB3 computes ``fps``
+    from nanosecond timers, so this is precise to about 1/fps, whereas ``time/time_elapsed``
+    is whole seconds (a 10 s run would be off by up to 10 %). Logs without those two
+    columns fall back to ``time/time_elapsed``. Both read one ``learn`` call (a bench run makes
+    one; SB3 restarts its clock at each call)."""
     import pandas as pd
 
-    log = pd.read_csv(progress_csv)[["time/env_steps", "time/time_elapsed"]].dropna()
+    log = pd.read_csv(progress_csv)
+    if {"time/fps", "time/total_timesteps"} <= set(log.columns):
+        log = log[["time/env_steps", "time/total_timesteps", "time/fps"]].dropna()
+        log = log[log["time/fps"] > 0]
+        elapsed = log["time/total_timesteps"] / log["time/fps"]
+    else:
+        log = log[["time/env_steps", "time/time_elapsed"]].dropna()
+        elapsed = log["time/time_elapsed"]
     if len(log) < 3:
         return None
-    first, last = log.iloc[1], log.iloc[-1]
-    return float((last["time/env_steps"] - first["time/env_steps"])
-                 / max(last["time/time_elapsed"] - first["time/time_elapsed"], 1e-9))
+    steps = log["time/env_steps"]
+    return float((steps.iloc[-1] - steps.iloc[1]) / max(elapsed.iloc[-1] - elapsed.iloc[1], 1e-9))
 
 
 def run_train_bench(args: argparse.Namespace) -> int:
