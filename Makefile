@@ -201,7 +201,7 @@ study-90: install
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5 $(ARENA) $(BC) $(ZONE) --set train.imitate_episodes=200 \
 	  --set train.imitate_dagger=5 --set train.imitate_keep_best=true --set train.imitate_lr_schedule=cosine \
 	  --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0
-	$(S90) --seeds 2 --label bc-dagger5-best-bc5-lin $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
+	$(S90) --seeds 3 --label bc-dagger5-best-bc5-lin $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
 	  --set train.imitate_log_std=-2.0 --set ppo.lr_schedule=linear
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5-potential $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
 	  --set train.imitate_log_std=-2.0 --set env.progress_shaping=potential
@@ -245,7 +245,7 @@ study-90: install
 	  bc-dagger5-bc1=$(ST90)/bc-dagger5-bc1/samarl_S3_s0 bc-dagger5-best-bc5=$(ST90)/bc-dagger5-best-bc5/samarl_S3_s0
 	$(BIN)/mrsan plot curves --out results/figures/study90_s3_ppo_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r3_s$(s)/train) \
 	  bc-dagger5-best-bc5=$(ST90)/bc-dagger5-best-bc5/samarl_S3_s0 \
-	  $(foreach s,0 1,bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$(s)) \
+	  $(foreach s,0 1 2,bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$(s)) \
 	  bc-dagger5-best-bc5-potential=$(ST90)/bc-dagger5-best-bc5-potential/samarl_S3_s0
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
