@@ -56,3 +56,20 @@ def test_bench_out_refuses_a_folder_before_it_runs(tmp_path):
     assert done.returncode == 2, done.stdout[-500:] + done.stderr[-1500:]
     assert f"--out {tmp_path}: is a folder" in done.stderr and "Traceback" not in done.stderr
     assert list(tmp_path.iterdir()) == []  # nothing trained
+
+
+def test_train_bench_set_reaches_every_case_but_the_mlp_yardstick(tmp_path):
+    """`bench train --set ppo.n_epochs=3` measures the learned configurations with the override;
+    the MLP, the yardstick of every ratio, keeps the defaults."""
+    from mrsan.bench.learn_bench import parse_set
+    from mrsan.bench.train_bench import _experiment
+
+    overrides = parse_set(["ppo.n_epochs=3", "model.critic_kwargs={local_extractor: actor}"])
+    samarl = _experiment("samarl", 100, "native", 1, tmp_path, overrides=overrides)
+    mlp = _experiment("mlp", 100, "native", 1, tmp_path, overrides=overrides)
+    assert samarl.sections["ppo"]["n_epochs"] == 3
+    assert samarl.sections["model"]["critic_kwargs"] == {"local_extractor": "actor"}
+    assert "n_epochs" not in (mlp.sections.get("ppo") or {})
+    assert mlp.sections["model"] == {"extractor": "mlp", "centralized_critic": True}
+    done = _mrsan(tmp_path, "bench", "train", "--set", "n_epochs=3", "--env-steps", "10")
+    assert done.returncode != 0 and "--set 'n_epochs=3'" in done.stderr and "Traceback" not in done.stderr

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from mrsan.bench.learn_bench import parse_set
 from mrsan.run_info import write_json
 
 #: case -> the Table I config it trains (None: the default model with the MLP extractor)
@@ -39,7 +40,8 @@ CASE_MODEL = {
 DEFAULT_CASES = ("mlp", "samarl", "samarl-srnn", "samarl-ppo")
 
 
-def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False):
+def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False,
+                overrides: dict[str, dict] | None = None):
     from mrsan.experiment import load_experiment
     from mrsan.run_info import repository_root
 
@@ -56,6 +58,9 @@ def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path
         "vec_backend": backend, "torch_threads": threads}
     if compiled:  # otherwise train.compile keeps its default (what `mrsan train` does)
         data["train"]["compile"] = True
+    if CASES[case] is not None:  # --set: the MLP yardstick keeps the defaults
+        for section, keys in (overrides or {}).items():
+            data[section] = dict(data.get(section) or {}) | keys
     path = tmp / f"{case}_{backend}.yaml"
     path.write_text(yaml.safe_dump(data))
     return load_experiment(path)
@@ -93,6 +98,7 @@ def run_train_bench(args: argparse.Namespace) -> int:
     backends = [b for b in (getattr(args, "backends", None) or "supersuit,native").split(",") if b]
     threads = int(getattr(args, "threads", None) or 1)
     compiled = bool(getattr(args, "compile", False))
+    overrides = parse_set(getattr(args, "set", None))
     cases = [c for c in (getattr(args, "cases", None) or ",".join(DEFAULT_CASES)).split(",") if c]
     unknown = [c for c in cases if c not in CASES]
     if unknown:
@@ -101,13 +107,14 @@ def run_train_bench(args: argparse.Namespace) -> int:
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
                "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads,
                "compile": compiled, "configs": {k: v for k, v in CASES.items() if v and k in cases},
-               "model_overrides": {k: v for k, v in CASE_MODEL.items() if k in cases}, "runs": []}
+               "model_overrides": {k: v for k, v in CASE_MODEL.items() if k in cases},
+               "set": overrides, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for backend in backends:
             rates = {}
             for case in cases:
-                exp = _experiment(case, env_steps, backend, threads, tmp, compiled)
+                exp = _experiment(case, env_steps, backend, threads, tmp, compiled, overrides)
                 out = train(exp, tmp / f"run_{case}_{backend}", progress_bar=False)
                 info = json.loads((out / "run.json").read_text())
                 steady = steady_env_steps_per_s(out / "sb3" / "segment_1" / "progress.csv")

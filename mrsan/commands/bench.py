@@ -42,7 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", default="samarl", help="learn: samarl, samarl-ppo, samarl-srnn or mlp")
     p.add_argument("--preset", help="learn: PPO preset (default or paper)")
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                   help="learn: override a setting, e.g. --set ppo.minibatches=4 (repeatable)")
+                   help="learn: override a setting, e.g. --set ppo.minibatches=4 (repeatable); train: the same, for "
+                        "every case but the MLP yardstick, which keeps the defaults")
     p.add_argument("--label", help="learn: name of this variant in learn.json (default: the preset)")
     p.add_argument("--eval-every", type=int, help="learn: validation interval in env steps (default: the stage's)")
     p.add_argument("--eval-episodes", type=int, default=64, help="learn: validation cases")
