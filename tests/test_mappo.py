@@ -118,3 +118,53 @@ def test_a_critic_warmup_leaves_the_actor_out_of_adam_so_its_first_steps_are_a_f
     steps = {int(state[p]["step"]) for p in actor if p in state}
     n_batches = model.n_epochs * int(np.ceil(model.n_steps * model.env.num_envs / model.batch_size))
     assert steps == {n_batches}  # counted from the first actor update: bias correction as for a fresh Adam
+
+
+def test_value_norm_standardises_the_targets_and_inverts_exactly():
+    import pytest
+
+    from mrsan.marl.mappo import ValueNorm
+
+    vn = ValueNorm()
+    assert vn.mean_std() == (0.0, 1.0)  # nothing seen: the identity
+    rng = np.random.default_rng(0)
+    x = rng.normal(5.0, 2.0, size=4000)
+    vn.update(x)
+    mean, std = vn.mean_std()  # debiased: one update gives the batch's own statistics
+    assert mean == pytest.approx(x.mean(), rel=1e-9) and std == pytest.approx(x.std(), rel=1e-6)
+    vn.update(rng.normal(-5.0, 2.0, size=4000))  # a slow EMA: close to the mean of everything seen
+    assert vn.mean_std()[0] == pytest.approx(0.0, abs=0.1) and vn.mean_std()[1] == pytest.approx(np.hypot(5, 2), rel=0.02)
+    t = torch.linspace(-3, 3, 7)
+    torch.testing.assert_close(vn.denormalize(vn.normalize(t)), t)
+    const = ValueNorm()
+    const.update(np.full(10, 3.0))  # constant targets: the variance floor, not a division by 0
+    assert const.mean_std() == pytest.approx((3.0, 0.1))
+    with pytest.raises(ValueError, match="1 non-finite"):
+        ValueNorm().update(np.array([1.0, np.nan]))
+
+
+def test_value_norm_rollouts_read_returns_while_the_critic_learns_standardised_ones(tmp_path):
+    from mrsan.marl.mappo import _values_denormalized
+
+    plain = _trained(MAPPO, 32, active_masks=True, num_robots=2, num_humans=3)
+    normed = _trained(MAPPO, 32, active_masks=True, num_robots=2, num_humans=3, value_norm=True)
+    # the statistics start at the identity, so the first rollout is the same; its returns set them
+    np.testing.assert_allclose(normed.rollout_buffer.returns, plain.rollout_buffer.returns, rtol=1e-5, atol=1e-6)
+    mean, std = normed.value_normalizer.mean_std()
+    assert abs(mean - normed.rollout_buffer.returns.mean()) < 1e-6
+    assert abs(std - normed.rollout_buffer.returns.std()) < 1e-4 * max(1.0, std)
+    assert any(not torch.equal(x, y) for x, y in zip(_params(plain), _params(normed)))  # targets differ
+    assert normed.logger.name_to_value["train/value_norm_std"] == std
+    # during a rollout the policy's values come out in the returns' scale, afterwards raw again
+    policy = normed.policy
+    obs, _ = policy.obs_to_tensor(normed._last_obs)
+    with torch.no_grad():
+        raw = policy.predict_values(obs)
+        with _values_denormalized(policy, normed.value_normalizer):
+            torch.testing.assert_close(policy.predict_values(obs), raw * std + mean)
+            torch.testing.assert_close(policy(obs, deterministic=True)[1], raw * std + mean)
+        torch.testing.assert_close(policy.predict_values(obs), raw)
+    assert "forward" not in policy.__dict__ and "predict_values" not in policy.__dict__
+    # saved with the model: a resumed run goes on with the same statistics
+    normed.save(tmp_path / "m.zip")
+    assert MAPPO.load(tmp_path / "m.zip").value_normalizer.mean_std() == (mean, std)

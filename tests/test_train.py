@@ -136,6 +136,19 @@ def test_a_critic_reading_the_actors_features_trains_from_its_config_key(tmp_pat
     assert policy.critic_reads_actor_features and policy.vf_features_extractor.local is None
 
 
+def test_value_norm_trains_from_its_config_key_and_is_saved_with_the_model(tmp_path):
+    from mrsan.marl.mappo import MAPPO
+
+    cfg = write_config(tmp_path, ppo={"n_steps": 32, "value_norm": True},
+                       train={"env_steps": 600, "eval_every_env_steps": 300, "eval_episodes": 2})
+    out = train(load_experiment(cfg), tmp_path / "run")
+    mean, std = MAPPO.load(out / "final" / "model.zip").value_normalizer.mean_std()
+    assert std > 0 and (mean, std) != (0.0, 1.0)
+    log = pd.read_csv(out / "sb3" / "segment_1" / "progress.csv")
+    logged = log["train/value_norm_std"].dropna()  # SB3 writes an update's statistics after the next rollout
+    assert len(logged) >= 1 and logged.gt(0).all()
+
+
 @pytest.mark.parametrize("model,match", [
     ({"centralized_critic": False, "critic_kwargs": {"local_extractor": "actor"}},
      "local_extractor='actor' needs model.centralized_critic: true"),

@@ -29,12 +29,24 @@ rollout buffer). Two options make it differ from SB3's:
   improves the cloned actor and the term keeps it near its demonstrator's behaviour (the
   demonstrations are not saved with the model; the trainer keeps them in the run folder).
 
-With all four off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
+* ``value_norm``: MAPPO's value normalisation. The critic learns the returns standardised by a
+  running mean and variance of the returns (``ValueNorm``, MAPPO's debiased EMA), and its
+  outputs are turned back into returns wherever SB3 reads them during a rollout (the values
+  stored with each sample, truncated episodes' bootstrap values, the last values for GAE), so
+  advantages and returns are computed in the reward's own scale as before. The statistics
+  are updated once per update, from the rollout's returns, before its epochs (MAPPO updates
+  them every mini-batch; once per update keeps the targets the same across the epochs). They
+  are saved with the model, so a resumed run goes on with them; the policy file (the actor
+  and the raw critic) is unchanged in layout, and no evaluation reads the critic.
+
+With all five off, ``train()`` is SB3's own (the ``paper`` preset). The last update's
 statistics (approximate KL, policy std, clip fraction, …) are kept in ``last_update``
 for the training curve.
 """
 
 from __future__ import annotations
+
+from contextlib import contextmanager
 
 import numpy as np
 import torch as th
@@ -62,6 +74,65 @@ def _masked_mean(x: th.Tensor, mask: th.Tensor) -> th.Tensor:
     return (x * mask).sum() / mask.sum().clamp(min=1.0)
 
 
+class ValueNorm:
+    """Running mean and variance of the value targets (MAPPO's ``ValueNorm``: an EMA with
+    ``beta`` close to 1, debiased, so that early on it is close to the mean of all targets seen).
+
+    ``normalize`` / ``denormalize`` take numpy arrays or torch tensors; the variance is clamped
+    at ``min_var`` so that a rollout with constant returns does not blow targets up.
+    """
+
+    def __init__(self, beta: float = 0.99999, epsilon: float = 1e-5, min_var: float = 1e-2):
+        self.beta, self.epsilon, self.min_var = float(beta), float(epsilon), float(min_var)
+        self.running_mean = self.running_mean_sq = self.debiasing_term = 0.0
+
+    def update(self, targets) -> None:
+        x = np.asarray(targets, dtype=np.float64).ravel()
+        if x.size == 0 or not np.isfinite(x).all():
+            raise ValueError(f"value targets must be finite and non-empty (got {x.size} values, "
+                             f"{int((~np.isfinite(x)).sum())} non-finite)")
+        w = self.beta
+        self.running_mean = w * self.running_mean + (1 - w) * float(x.mean())
+        self.running_mean_sq = w * self.running_mean_sq + (1 - w) * float((x * x).mean())
+        self.debiasing_term = w * self.debiasing_term + (1 - w)
+
+    def mean_std(self) -> tuple[float, float]:
+        if self.debiasing_term == 0.0:
+            return 0.0, 1.0  # nothing seen yet: the identity
+        d = max(self.debiasing_term, self.epsilon)
+        mean, mean_sq = self.running_mean / d, self.running_mean_sq / d
+        return mean, float(np.sqrt(max(mean_sq - mean * mean, self.min_var)))
+
+    def normalize(self, x):
+        mean, std = self.mean_std()
+        return (x - mean) / std
+
+    def denormalize(self, x):
+        mean, std = self.mean_std()
+        return x * std + mean
+
+
+@contextmanager
+def _values_denormalized(policy, value_norm: ValueNorm):
+    """While a rollout is collected, the policy's values come out in the returns' scale."""
+    forward, predict_values = policy.forward, policy.predict_values
+    own = {k: policy.__dict__[k] for k in ("forward", "predict_values") if k in policy.__dict__}  # e.g. a profiler's
+
+    def denormalized_forward(*args, **kwargs):
+        actions, values, log_prob = forward(*args, **kwargs)
+        return actions, value_norm.denormalize(values), log_prob
+
+    def denormalized_predict_values(*args, **kwargs):
+        return value_norm.denormalize(predict_values(*args, **kwargs))
+
+    policy.forward, policy.predict_values = denormalized_forward, denormalized_predict_values
+    try:
+        yield
+    finally:
+        del policy.forward, policy.predict_values  # back to the class's methods ...
+        policy.__dict__.update(own)  # ... or to what was set on the instance before
+
+
 class MAPPO(PPO):
     """SB3 PPO with MAPPO's active masks and separate actor/critic gradient clipping.
 
@@ -69,6 +140,7 @@ class MAPPO(PPO):
     :param separate_grad_clip: clip the actor's and the critic's gradient norms separately
     :param critic_warmup_updates: updates at the start that train the critic only
     :param bc_coef: weight of the behaviour-cloning term (0: none)
+    :param value_norm: the critic learns standardised returns (``ValueNorm``)
     :param num_robots: N (to read the at-goal flags in ``global``)
     :param num_humans: M (ditto)
     All other arguments are SB3 ``PPO``'s.
@@ -76,8 +148,9 @@ class MAPPO(PPO):
 
     def __init__(self, *args, active_masks: bool = False, separate_grad_clip: bool = False,
                  critic_warmup_updates: int = 0, num_robots: int = 1, num_humans: int = 0,
-                 bc_coef: float = 0.0, **kwargs):
+                 bc_coef: float = 0.0, value_norm: bool = False, **kwargs):
         self.active_masks = bool(active_masks)
+        self.value_normalizer = ValueNorm() if value_norm else None
         self.bc_coef = float(bc_coef)
         self.demonstrations: dict | None = None
         self.critic_warmup_updates = int(critic_warmup_updates)
@@ -101,10 +174,20 @@ class MAPPO(PPO):
         idx = th.randint(0, demos["actions"].shape[0], (batch_size,), generator=self._bc_generator)
         return actor_mse(self.policy, {k: v[idx] for k, v in demos["obs"].items()}, demos["actions"][idx])
 
+    def collect_rollouts(self, *args, **kwargs) -> bool:
+        if getattr(self, "value_normalizer", None) is None:
+            return super().collect_rollouts(*args, **kwargs)
+        with _values_denormalized(self.policy, self.value_normalizer):
+            return super().collect_rollouts(*args, **kwargs)
+
     def train(self) -> None:
         if self.bc_coef > 0 and self.demonstrations is None:
             raise ValueError("ppo.bc_coef > 0 but no demonstrations were given (MAPPO.set_demonstrations)")
-        if not (self.active_masks or self.separate_grad_clip or self.critic_warming_up() or self.bc_coef > 0):
+        value_norm = getattr(self, "value_normalizer", None)
+        if value_norm is not None:
+            value_norm.update(self.rollout_buffer.returns)
+        if not (self.active_masks or self.separate_grad_clip or self.critic_warming_up() or self.bc_coef > 0
+                or value_norm is not None):
             super().train()
             self._remember_sb3_stats()
         else:
@@ -143,6 +226,7 @@ class MAPPO(PPO):
             actor_params, critic_params = policy.actor_parameters(), policy.critic_parameters()
 
         use_bc = getattr(self, "bc_coef", 0.0) > 0 and actor_weight > 0
+        value_norm = getattr(self, "value_normalizer", None)
         pg_losses, value_losses, entropy_losses, clip_fractions, approx_kls, actives = [], [], [], [], [], []
         bc_losses = []
         first_update, epochs_done, stop = self._n_updates, 0, False
@@ -173,7 +257,8 @@ class MAPPO(PPO):
                 surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
                 policy_loss = -_masked_mean(surrogate, mask)
                 entropy_loss = -_masked_mean(entropy if entropy is not None else -log_prob, mask)
-                value_loss = F.mse_loss(batch.returns, values)  # parked robots still get the team bonus
+                targets = batch.returns if value_norm is None else value_norm.normalize(batch.returns)
+                value_loss = F.mse_loss(targets, values)  # parked robots still get the team bonus
 
                 loss = actor_weight * (policy_loss + self.ent_coef * entropy_loss) + self.vf_coef * value_loss
                 if use_bc:
@@ -221,6 +306,8 @@ class MAPPO(PPO):
                                                                 self.rollout_buffer.returns.flatten()))}
         if bc_losses:
             stats["bc_loss"] = float(np.mean(bc_losses))
+        if value_norm is not None:
+            stats["value_norm_mean"], stats["value_norm_std"] = value_norm.mean_std()
         if hasattr(policy, "log_std"):
             stats["std"] = float(th.exp(policy.log_std.detach()).mean())
         for k, v in stats.items():

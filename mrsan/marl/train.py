@@ -255,7 +255,8 @@ def _build_model(exp: Experiment, method: LearnedMethod, venv) -> tuple[VecNorma
                   seed=tc.seed, device="cpu", verbose=0, active_masks=pc.active_masks,
                   separate_grad_clip=pc.separate_grad_clip, target_kl=pc.target_kl,
                   num_robots=exp.env.num_robots,
-                  critic_warmup_updates=warmup_updates, num_humans=exp.env.num_humans, bc_coef=pc.bc_coef)
+                  critic_warmup_updates=warmup_updates, num_humans=exp.env.num_humans, bc_coef=pc.bc_coef,
+                  value_norm=pc.value_norm)
     return venv, model
 
 

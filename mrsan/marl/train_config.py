@@ -71,6 +71,9 @@ class PPOConfig:
     # improves the cloned actor without leaving its demonstrator's behaviour (needs
     # train.imitate; mrsan/marl/imitation.py); 0: off, PPO alone
     bc_coef: float = 0.0
+    # MAPPO's value normalisation: the critic learns returns standardised by their running mean
+    # and variance (mrsan/marl/mappo.py, ValueNorm); off: it learns the returns as they are
+    value_norm: bool = False
 
     def validate(self) -> None:
         if self.n_steps < 2:
@@ -173,7 +176,8 @@ ADDED_KEYS: dict[str, dict[str, Any]] = {"model": {"action_mean": "linear"},
                                                     "imitate_epochs": 5, "imitate_lr": 1e-3, "imitate_log_std": -1.2,
                                                     "imitate_dagger": 0, "imitate_keep_best": False,
                                                     "imitate_lr_schedule": "constant"},
-                                          "ppo": {"critic_warmup_env_steps": 0, "target_kl": None, "bc_coef": 0.0}}
+                                          "ppo": {"critic_warmup_env_steps": 0, "target_kl": None, "bc_coef": 0.0,
+                                                  "value_norm": False}}
 
 
 def with_added_keys(saved: dict[str, Any]) -> dict[str, Any]:
