@@ -148,6 +148,18 @@ def test_value_norm_trains_from_its_config_key_and_is_saved_with_the_model(tmp_p
     logged = log["train/value_norm_std"].dropna()  # SB3 writes an update's statistics after the next rollout
     assert len(logged) >= 1 and logged.gt(0).all()
 
+    # a resumed segment carries the statistics on (they are in the checkpoint) ...
+    from mrsan.marl import train as train_module
+    from mrsan.marl.vec_factory import make_vec_env
+    run = train_module._Run(out)
+    exp = load_experiment(cfg)
+    _, resumed = train_module._load_model(run, make_vec_env(exp.env, 1, 1, "native"), True)
+    assert resumed.value_normalizer.mean_std() == pytest.approx(
+        MAPPO.load(run.model).value_normalizer.mean_std())
+    # ... and a checkpoint whose normaliser does not match the run's ppo.value_norm is refused
+    with pytest.raises(ConfigError, match="value normaliser but the run's ppo.value_norm is False"):
+        train_module._load_model(run, make_vec_env(exp.env, 1, 1, "native"), False)
+
 
 @pytest.mark.parametrize("model,match", [
     ({"centralized_critic": False, "critic_kwargs": {"local_extractor": "actor"}},

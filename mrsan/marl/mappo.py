@@ -79,7 +79,10 @@ class ValueNorm:
     ``beta`` close to 1, debiased, so that early on it is close to the mean of all targets seen).
 
     ``normalize`` / ``denormalize`` take numpy arrays or torch tensors; the variance is clamped
-    at ``min_var`` so that a rollout with constant returns does not blow targets up.
+    at ``min_var`` so that a rollout with constant returns does not blow targets up. ``MAPPO``
+    updates it once per PPO update (MAPPO's code: once per mini-batch), so with this ``beta`` it
+    is in effect the mean and variance of all returns of the run so far. With it, the logged
+    ``train/value_loss`` is in standardised units, not comparable with a run without it.
     """
 
     def __init__(self, beta: float = 0.99999, epsilon: float = 1e-5, min_var: float = 1e-2):
@@ -89,7 +92,7 @@ class ValueNorm:
     def update(self, targets) -> None:
         x = np.asarray(targets, dtype=np.float64).ravel()
         if x.size == 0 or not np.isfinite(x).all():
-            raise ValueError(f"value targets must be finite and non-empty (got {x.size} values, "
+            raise TrainingDiverged(f"value targets must be finite and non-empty (got {x.size} values, "
                              f"{int((~np.isfinite(x)).sum())} non-finite)")
         w = self.beta
         self.running_mean = w * self.running_mean + (1 - w) * float(x.mean())

@@ -165,7 +165,7 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     # 1. build: the vec env and the model, fresh or from the checkpoint
     venv = make_vec_env(exp.env, tc.num_copies, tc.num_cpus, tc.vec_backend)
     venv.seed(tc.seed + 7919 * (state.segments - 1))  # every segment draws new training cases
-    venv, model = _load_model(run, venv) if resuming else _build_model(exp, method, venv)
+    venv, model = _load_model(run, venv, method.ppo.value_norm) if resuming else _build_model(exp, method, venv)
     warm_start = None if resuming else _warm_start(model, tc, resolved)
     imitation, demonstrations = (None, None) if resuming else _imitate(model, exp, tc)
     if method.ppo.bc_coef > 0:
@@ -260,11 +260,19 @@ def _build_model(exp: Experiment, method: LearnedMethod, venv) -> tuple[VecNorma
     return venv, model
 
 
-def _load_model(run: _Run, venv) -> tuple[VecNormalize, MAPPO]:
-    """The checkpointed model and VecNormalize statistics on a new vec env."""
+def _load_model(run: _Run, venv, value_norm: bool) -> tuple[VecNormalize, MAPPO]:
+    """The checkpointed model and VecNormalize statistics on a new vec env.
+
+    ``value_norm`` is the run's ``ppo.value_norm``: a checkpoint whose value normaliser did not
+    come back (SB3 drops a key it cannot unpickle with only a warning) would otherwise resume
+    with its critic's standardised outputs read as returns."""
     venv = VecNormalize.load(str(run.vecnorm), venv)
     venv.training = True
-    return venv, MAPPO.load(run.model, env=venv, device="cpu")
+    model = MAPPO.load(run.model, env=venv, device="cpu")
+    if (getattr(model, "value_normalizer", None) is not None) != bool(value_norm):
+        raise ConfigError(f"{run.model}: the checkpoint {'has no' if value_norm else 'has a'} value normaliser but the "
+                          f"run's ppo.value_norm is {bool(value_norm)}; resume with the config it was trained with")
+    return venv, model
 
 
 def _warm_start(model: MAPPO, tc: TrainConfig, resolved: dict) -> dict | None:
