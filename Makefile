@@ -210,6 +210,10 @@ study-90: install
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5-potential $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
 	  --set train.imitate_log_std=-2.0 --set env.progress_shaping=potential
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-belief $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(LIN) --set env.perception=belief
+	$(S90) --seeds 1 --first-seed 2 --label bc-dagger5-best-bc5-lin-std3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(LIN) \
+	  --set train.imitate_log_std=-3.0
+	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-sv-ep3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(LIN) \
+	  --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3
 	@for k in $(SEEDS_S4); do $(S90) --stages S4 --seeds 1 --first-seed $$k --label bc-dagger5-best-bc5-lin $(ARENA) $(BC) $(ZONE) \
 	  $(BEST_CLONE) $(LIN) --set train.init_actor_from=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$$k/best || exit 1; done
 	@[ -f $(ST90)/bc-dagger5-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/run
@@ -253,7 +257,12 @@ study-90: install
 	$(BIN)/mrsan plot curves --out results/figures/study90_s3_ppo_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r3_s$(s)/train) \
 	  bc-dagger5-best-bc5=$(ST90)/bc-dagger5-best-bc5/samarl_S3_s0 \
 	  $(foreach s,0 1 2,bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$(s)) \
-	  bc-dagger5-best-bc5-potential=$(ST90)/bc-dagger5-best-bc5-potential/samarl_S3_s0
+	  bc-dagger5-best-bc5-potential=$(ST90)/bc-dagger5-best-bc5-potential/samarl_S3_s0 \
+	  bc-dagger5-best-bc5-lin-belief=$(ST90)/bc-dagger5-best-bc5-lin-belief/samarl_S3_s0 \
+	  bc-dagger5-best-bc5-lin-std3=$(ST90)/bc-dagger5-best-bc5-lin-std3/samarl_S3_s2 \
+	  bc-dagger5-best-bc5-lin-sv-ep3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3/samarl_S3_s0
+	$(BIN)/mrsan plot curves --out results/figures/study90_s4_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r5_s$(s)/train) \
+	  $(foreach s,$(SEEDS_S4),bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S4_s$(s))
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
