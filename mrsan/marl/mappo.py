@@ -93,7 +93,7 @@ class ValueNorm:
         x = np.asarray(targets, dtype=np.float64).ravel()
         if x.size == 0 or not np.isfinite(x).all():
             raise TrainingDiverged(f"value targets must be finite and non-empty (got {x.size} values, "
-                             f"{int((~np.isfinite(x)).sum())} non-finite)")
+                                   f"{int((~np.isfinite(x)).sum())} non-finite)")
         w = self.beta
         self.running_mean = w * self.running_mean + (1 - w) * float(x.mean())
         self.running_mean_sq = w * self.running_mean_sq + (1 - w) * float((x * x).mean())
