@@ -543,6 +543,7 @@ def open_run(exp: Experiment, cfg: CADRLConfig, env_cfg: EnvConfig, out: Path, s
     resuming = (run.ckpt / CHECKPOINT_FILE).is_file()
     if not resuming:
         refuse_other_run(run)
+    run.remove_stale_temporaries()
     t = Training(exp, cfg, env_cfg, run, say)
     if resuming:
         t.resume()

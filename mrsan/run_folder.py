@@ -42,6 +42,9 @@ CURVE_FIELDS = ("env_steps", "agent_steps", "updates", "wall_s", "success_rate",
 #: checkpoint (CADRL, what ``baselines.cadrl.load_policy`` reads)
 POLICY_FILES = ("policy.zip", "policy.pt")
 POLICY_META = "policy.json"
+#: what every temporary name in a run folder holds (``mrsan.run_info.write_atomic``, the
+#: checkpoint's ``.last.tmp.zip``, the curve's ``curve.csv.tmp``, ...)
+TEMPORARY_MARK = ".tmp"
 
 
 class RunFolder:
@@ -64,6 +67,16 @@ class RunFolder:
     def policy(self, which: str) -> Path | None:
         """The policy file of ``best/`` or ``final/`` (None when there is none)."""
         return policy_file(self.out / which)
+
+    def remove_stale_temporaries(self) -> list[Path]:
+        """Delete the half-written files a killed writer left (:data:`TEMPORARY_MARK` in the name;
+        every writer here renames its temporary over the target when it is complete, so a
+        temporary found when a segment opens the folder belongs to a writer that died). Call it
+        only from the one process that owns the folder; returns what was removed."""
+        stale = [p for p in self.out.rglob(f"*{TEMPORARY_MARK}*") if p.is_file()]
+        for p in stale:
+            p.unlink(missing_ok=True)
+        return stale
 
 
 def policy_file(folder: str | Path) -> Path | None:

@@ -68,7 +68,13 @@ def test_resume_after_hard_kill_continues_the_curve(tmp_path):
     proc.wait()
     killed_at = json.loads(state.read_text())["env_steps"]
     assert killed_at < 3000
+    # what a writer killed between its temporary and its rename leaves behind
+    stale = [out / "checkpoints" / ".last_state.json.k1ll3d.tmp", out / "checkpoints" / ".last.tmp.zip",
+             out / "curve.csv.tmp"]
+    for path in stale:
+        path.write_text("half-written")
     subprocess.run(cmd, check=True, capture_output=True)
+    assert not list(out.rglob("*.tmp*"))  # the resumed segment swept them
     curve = pd.read_csv(out / "curve.csv")
     assert curve["env_steps"].is_unique and curve["env_steps"].is_monotonic_increasing
     assert curve["env_steps"].iloc[-1] >= 3000

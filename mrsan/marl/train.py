@@ -236,6 +236,7 @@ def _open_run_folder(run: _Run, resolved: dict) -> bool:
     run.out.mkdir(parents=True, exist_ok=True)
     resuming = run.has_checkpoint()
     check_run_folder(run, resolved, resuming)
+    run.remove_stale_temporaries()
     write_atomic(run.config, yaml.safe_dump(resolved, sort_keys=False))
     return resuming
 
