@@ -189,7 +189,7 @@ ZONE := --set env.macro_turn_zone=0.2
 BEST_CLONE := --set train.imitate_episodes=200 --set train.imitate_dagger=5 --set train.imitate_keep_best=true \
   --set train.imitate_lr_schedule=cosine
 # PPO on the kept clone: the behaviour-cloning anchor, exploration log-std -2, the learning rate decayed to 0
-LIN := --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0 --set ppo.lr_schedule=linear
+RECIPE90 := --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0 --set ppo.lr_schedule=linear
 # S4 (90 deg 10&5) of that recipe: the actor from the same seed's S3 best point, cloned again on 10&5, then PPO
 SEEDS_S4 ?= 0
 study-90: install
@@ -209,13 +209,15 @@ study-90: install
 	  --set train.imitate_log_std=-2.0 --set ppo.lr_schedule=linear
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5-potential $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) --set ppo.bc_coef=5.0 \
 	  --set train.imitate_log_std=-2.0 --set env.progress_shaping=potential
-	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-belief $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(LIN) --set env.perception=belief
-	$(S90) --seeds 1 --first-seed 2 --label bc-dagger5-best-bc5-lin-std3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(LIN) \
+	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-belief $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) --set env.perception=belief
+	$(S90) --seeds 1 --first-seed 2 --label bc-dagger5-best-bc5-lin-std3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) \
 	  --set train.imitate_log_std=-3.0
-	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-sv-ep3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(LIN) \
+	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-sv-ep3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) \
 	  --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3
+	$(S90) --seeds 3 --label bc-dagger5-best-bc5-lin-sv-ep3-std3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) \
+	  --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3 --set train.imitate_log_std=-3.0
 	@for k in $(SEEDS_S4); do $(S90) --stages S4 --seeds 1 --first-seed $$k --label bc-dagger5-best-bc5-lin $(ARENA) $(BC) $(ZONE) \
-	  $(BEST_CLONE) $(LIN) --set train.init_actor_from=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$$k/best || exit 1; done
+	  $(BEST_CLONE) $(RECIPE90) --set train.init_actor_from=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$$k/best || exit 1; done
 	@[ -f $(ST90)/bc-dagger5-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/run
 	@[ -f $(ST90)/bc-dagger5-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/eval_final

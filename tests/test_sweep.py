@@ -443,21 +443,27 @@ def test_the_files_budget_is_not_compared_where_the_grid_sets_the_budget(tmp_pat
         assert stale_keys(expand(load_grid(grid), grid)[0], folder) == stale
 
 
-def test_config_set_gives_one_configurations_cells_their_keys_under_the_curriculum_and_the_grid(tmp_path):
-    grid = tiny_grid(tmp_path, methods=["samarl"], seeds=[0], configs=["tiny", "tiny3"],
-                     set={"ppo.n_epochs": 2, "ppo.clip_range": 0.1},
+def test_method_and_config_set_give_their_cells_their_keys_under_the_curriculum_and_the_grid(tmp_path):
+    grid = tiny_grid(tmp_path, methods=["samarl", "samarl-ppo"], seeds=[0], configs=["tiny", "tiny3"],
+                     set={"ppo.n_epochs": 2, "ppo.clip_range": 0.1, "ppo.gae_lambda": 0.9},
+                     method_set={"samarl": {"ppo.gae_lambda": 0.8, "ppo.n_epochs": 4}},
                      config_set={"tiny3": {"ppo.n_epochs": 3, "ppo.ent_coef": 0.0, "ppo.critic_warmup_env_steps": 7}},
                      curriculum={"tiny3": "tiny"}, curriculum_set={"ppo.critic_warmup_env_steps": 100},
                      grid={"ppo.clip_range": [0.3]})
-    (tmp_path / "configs" / "samarl_tiny3.yaml").write_text((tmp_path / "configs" / "samarl_tiny.yaml").read_text())
-    cells = {c.config: c for c in expand(load_grid(grid), grid)}
-    assert cells["tiny"].overrides == {"ppo": {"n_epochs": 2, "clip_range": 0.3}}
-    assert cells["tiny3"].overrides == {"ppo": {"n_epochs": 3, "clip_range": 0.3, "ent_coef": 0.0,
-                                                "critic_warmup_env_steps": 100}}
+    for name in ("samarl_tiny3", "samarl_ppo_tiny", "samarl_ppo_tiny3"):
+        (tmp_path / "configs" / f"{name}.yaml").write_text((tmp_path / "configs" / "samarl_tiny.yaml").read_text())
+    cells = {(c.method, c.config): c for c in expand(load_grid(grid), grid)}
+    assert cells["samarl-ppo", "tiny"].overrides == {"ppo": {"n_epochs": 2, "clip_range": 0.3, "gae_lambda": 0.9}}
+    assert cells["samarl", "tiny"].overrides == {"ppo": {"n_epochs": 4, "clip_range": 0.3, "gae_lambda": 0.8}}
+    assert cells["samarl", "tiny3"].overrides == {"ppo": {"n_epochs": 3, "clip_range": 0.3, "gae_lambda": 0.8,
+                                                          "ent_coef": 0.0, "critic_warmup_env_steps": 100}}
     raw = yaml.safe_load(grid.read_text())
-    for config_set, message in (({"nope": {"ppo.n_epochs": 1}}, "config_set: configuration 'nope' is not one of configs"),
-                                ({"tiny": {"n_epochs": 1}}, "config_set: tiny: key 'n_epochs' must be SECTION.KEY"),
-                                ({"tiny": 3}, "config_set: tiny: must be a mapping")):
-        grid.write_text(yaml.safe_dump(raw | {"config_set": config_set}))
+    for field_name, value, message in (
+            ("config_set", {"nope": {"ppo.n_epochs": 1}}, r"config_set: configuration 'nope' is not one of configs \['tiny'"),
+            ("config_set", {"tiny": {"n_epochs": 1}}, "config_set: tiny: key 'n_epochs' must be SECTION.KEY"),
+            ("config_set", {"tiny": 3}, "config_set: tiny: must be a mapping"),
+            ("method_set", {"cadrl": {"ppo.n_epochs": 1}}, r"method_set: method 'cadrl' is not one of methods \['samarl'"),
+            ("method_set", {"samarl": {"epochs": 1}}, "method_set: samarl: key 'epochs' must be SECTION.KEY")):
+        grid.write_text(yaml.safe_dump(raw | {field_name: value}))
         with pytest.raises(ConfigError, match=message):
             load_grid(grid)

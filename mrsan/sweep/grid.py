@@ -10,8 +10,11 @@ A grid file names::
     budgets: {fov360_h5_r1: 100000}   # optional: the budget of these configurations' cells instead
     eval_episodes: 500                # test-suite cases of each cell's evaluation
     set: {ppo.n_epochs: 5}            # SECTION.KEY: value for every cell
+    method_set: {samarl: {ppo.n_epochs: 3}}   # optional: SECTION.KEY: value for the cells of one
+                                      #   method (over set)
     config_set: {fov90_h10_r3: {train.imitate: scripted-macro}}   # optional: SECTION.KEY: value for the
-                                      #   cells of one configuration (over set; curriculum_set and grid win)
+                                      #   cells of one configuration (over set and method_set;
+                                      #   curriculum_set and grid win)
     grid: {ppo.minibatches: [4, 8]}   # SECTION.KEY: [values]: one cell per combination
     ship: results/checkpoints         # optional (relative to the repository): copy each finished policy there, named as
                                       #   mrsan table1 expects (<file>_<config>[_s<K>].zip or .pt, with its .json)
@@ -58,6 +61,7 @@ class GridFile:
     eval_episodes: int = 500
     config_dir: str = "configs"           # relative to the grid file's repository (or absolute)
     set: dict[str, Any] = field(default_factory=dict)
+    method_set: dict[str, dict[str, Any]] = field(default_factory=dict)  # method -> its cells' keys
     config_set: dict[str, dict[str, Any]] = field(default_factory=dict)  # configuration -> its cells' keys
     grid: dict[str, Any] = field(default_factory=dict)
     ship: str | None = None
@@ -117,13 +121,15 @@ def load_grid(path: str | Path) -> GridFile:
             raise ConfigError(f"{path}: {key}: lists an entry twice: {list(getattr(grid, key))}")
     for key in grid.set:
         _split_key(key, f"{path}: set")
-    for config, keys in grid.config_set.items():
-        if config not in grid.configs:
-            raise ConfigError(f"{path}: config_set: configuration {config!r} is not one of configs {list(grid.configs)}")
-        if not isinstance(keys, dict):
-            raise ConfigError(f"{path}: config_set: {config}: must be a mapping of SECTION.KEY: value, got {keys!r}")
-        for key in keys:
-            _split_key(key, f"{path}: config_set: {config}")
+    for field_name, what, listed in (("method_set", "method", "methods"), ("config_set", "configuration", "configs")):
+        for name, keys in getattr(grid, field_name).items():
+            if name not in getattr(grid, listed):
+                raise ConfigError(f"{path}: {field_name}: {what} {name!r} is not one of {listed} "
+                                  f"{list(getattr(grid, listed))}")
+            if not isinstance(keys, dict):
+                raise ConfigError(f"{path}: {field_name}: {name}: must be a mapping of SECTION.KEY: value, got {keys!r}")
+            for key in keys:
+                _split_key(key, f"{path}: {field_name}: {name}")
     for key, values in grid.grid.items():
         _split_key(key, f"{path}: grid")
         if not isinstance(values, list) or not values:
@@ -218,7 +224,8 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
                                   f"{experiment}, which does not exist")
             overrides: dict[str, dict[str, Any]] = {}
             extra = grid.curriculum_set if config in grid.curriculum else {}
-            for key, value in {**grid.set, **grid.config_set.get(config, {}), **extra, **variant}.items():
+            for key, value in {**grid.set, **grid.method_set.get(method, {}), **grid.config_set.get(config, {}),
+                               **extra, **variant}.items():
                 section, name = _split_key(key, "grid")
                 overrides.setdefault(section, {})[name] = value
             tag = "".join(f"_{_split_key(k, 'grid')[1]}-{_slug(v)}" for k, v in variant.items())
