@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
+.PHONY: install test table1 reproduce reproduce-v2 figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
 
 install: $(STAMP)
 
@@ -80,6 +80,12 @@ reproduce: install
 	$(BIN)/mrsan sweep configs/sweeps/cadrl.yaml --out results/runs/cadrl --status > /dev/null
 	$(BIN)/mrsan sweep configs/sweeps/table1.yaml --out results/runs/table1 --status > /dev/null
 	$(BIN)/mrsan table1
+
+# Table I v2 (issue 28): the learned cells on the 90° study's recipe (configs/sweeps/table1_v2.yaml),
+# beside the strict grid above; resumable, one cell per core but one.
+reproduce-v2: install
+	$(BIN)/mrsan sweep configs/sweeps/table1_v2.yaml --seeds "$(SEEDS)" --out results/runs/table1_v2 $(SWEEP_FLAGS)
+	$(BIN)/mrsan sweep configs/sweeps/table1_v2.yaml --out results/runs/table1_v2 --status > /dev/null
 
 bench: install
 	$(BIN)/mrsan bench env --json --out
