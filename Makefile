@@ -198,6 +198,9 @@ BEST_CLONE := --set train.imitate_episodes=200 --set train.imitate_dagger=5 --se
 RECIPE90 := --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0 --set ppo.lr_schedule=linear
 # S4 (90 deg 10&5) of that recipe: the actor from the same seed's S3 best point, cloned again on 10&5, then PPO
 SEEDS_S4 ?= 0
+# the recipe with the critic reading the actor's features, 3 epochs and exploration log-std -3, and its S4 seeds
+SV3STD3 := --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3 --set train.imitate_log_std=-3.0
+SEEDS_S4_SV3 ?= 0 1
 study-90: install
 	@for c in fov90_h10_r3 fov90_h10_r5 fov360_h10_r5; do [ -f $(ST90)/scripted_$$c/summary.json ] || \
 	  $(BIN)/mrsan eval --method scripted --config configs/env/$$c.yaml --out $(ST90)/scripted_$$c --no-progress || exit 1; done
@@ -220,10 +223,12 @@ study-90: install
 	  --set train.imitate_log_std=-3.0
 	$(S90) --seeds 1 --label bc-dagger5-best-bc5-lin-sv-ep3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) \
 	  --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3
-	$(S90) --seeds 3 --label bc-dagger5-best-bc5-lin-sv-ep3-std3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) \
-	  --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3 --set train.imitate_log_std=-3.0
+	$(S90) --seeds 3 --label bc-dagger5-best-bc5-lin-sv-ep3-std3 $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) $(SV3STD3)
 	@for k in $(SEEDS_S4); do $(S90) --stages S4 --seeds 1 --first-seed $$k --label bc-dagger5-best-bc5-lin $(ARENA) $(BC) $(ZONE) \
 	  $(BEST_CLONE) $(RECIPE90) --set train.init_actor_from=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S3_s$$k/best || exit 1; done
+	@for k in $(SEEDS_S4_SV3); do $(S90) --stages S4 --seeds 1 --first-seed $$k --label bc-dagger5-best-bc5-lin-sv-ep3-std3 \
+	  $(ARENA) $(BC) $(ZONE) $(BEST_CLONE) $(RECIPE90) $(SV3STD3) \
+	  --set train.init_actor_from=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3-std3/samarl_S3_s$$k/best || exit 1; done
 	@[ -f $(ST90)/bc-dagger5-only/run/final/policy.zip ] || $(BIN)/mrsan train $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/run
 	@[ -f $(ST90)/bc-dagger5-only/eval_final/summary.json ] || $(BIN)/mrsan eval --method samarl --no-progress \
 	  --checkpoint $(ST90)/bc-dagger5-only/run/final --config $(ST90)/bc-dagger5-only.yaml --out $(ST90)/bc-dagger5-only/eval_final
