@@ -273,9 +273,11 @@ study-90: install
 	  bc-dagger5-best-bc5-potential=$(ST90)/bc-dagger5-best-bc5-potential/samarl_S3_s0 \
 	  bc-dagger5-best-bc5-lin-belief=$(ST90)/bc-dagger5-best-bc5-lin-belief/samarl_S3_s0 \
 	  bc-dagger5-best-bc5-lin-std3=$(ST90)/bc-dagger5-best-bc5-lin-std3/samarl_S3_s2 \
-	  bc-dagger5-best-bc5-lin-sv-ep3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3/samarl_S3_s0
+	  bc-dagger5-best-bc5-lin-sv-ep3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3/samarl_S3_s0 \
+	  $(foreach s,0 1 2,bc-dagger5-best-bc5-lin-sv-ep3-std3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3-std3/samarl_S3_s$(s))
 	$(BIN)/mrsan plot curves --out results/figures/study90_s4_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r5_s$(s)/train) \
-	  $(foreach s,$(SEEDS_S4),bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S4_s$(s))
+	  $(foreach s,$(SEEDS_S4),bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S4_s$(s)) \
+	  $(foreach s,$(SEEDS_S4_SV3),bc-dagger5-best-bc5-lin-sv-ep3-std3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3-std3/samarl_S4_s$(s))
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
