@@ -108,6 +108,26 @@ TABLE1_MODEL: dict[str, dict[str, Any]] = {
 }
 
 
+# --- Table I v2 (issue 28) ---------------------------------------------------------------------
+#: the v2 grid (``configs/sweeps/table1_v2.yaml``) ships its learned rows' checkpoints in
+#: ``results/checkpoints/<V2_FOLDER>/``; ``mrsan table1`` evaluates them into
+#: ``results/eval/<V2_FOLDER>/`` and writes ``results/table1<V2_SUFFIX>.{md,csv,tex}``, the
+#: non-learned rows (ORCA, CADRL, the hand-written reference) shared with the strict table
+V2_FOLDER = "v2"
+V2_SUFFIX = "_v2"
+V2_TITLE = "Table I v2: the learned rows on the 90° study's recipe"
+V2_NOTES = (
+    "The learned rows of this table were trained by `make reproduce-v2` (`configs/sweeps/table1_v2.yaml`): "
+    "at 90° each learned cell first clones the hand-written FOV-limited policy (DAgger, the best of "
+    "5 rounds), then trains with PPO under a behaviour-cloning term, with arena features, a turn zone, "
+    "a linear learning rate and a critic warm-up (docs/study_90deg.md); at 360° it is pure RL from "
+    "scratch. Every cell trains 3 PPO epochs, and SAMARL's critic reads the actor's own view. "
+    "The learned 90° rows are therefore not pure RL: they start from a hand-designed demonstrator. "
+    "The strict table (`results/table1.md`: the paper's protocol, pure RL) stays as it was. ORCA, CADRL "
+    "and the hand-written reference are the strict table's evaluations (the perception did not change).",
+)
+
+
 def paper_value(method: str, config: str, key: str) -> int | None:
     """The paper's number of a cell (``key``: success_rate or social_score), None where it has none."""
     spec = METHODS.get(method)

@@ -50,6 +50,34 @@ def test_table1_from_anywhere_caches_cells_and_takes_a_users_checkpoint(tmp_path
     assert not ((table["method"] == "samarl") & (table["status"] == "evaluated")).any()
 
 
+def test_table1_writes_the_v2_table_beside_the_strict_one_from_the_v2_checkpoints(tmp_path):
+    """Learned v2 checkpoints in <checkpoints>/v2/: their rows evaluated into <eval>/v2/, the
+    non-learned rows shared with the strict table (not evaluated again), the strict table unchanged."""
+    ck = tmp_path / "ck"
+    ck.mkdir()
+    args = ("--methods", "orca,samarl", "--checkpoints", str(ck))
+    _table1(tmp_path, tmp_path, *args)
+    strict = (tmp_path / "t" / "table1.md").read_text()
+    assert not (tmp_path / "t" / "table1_v2.md").exists()  # no v2 checkpoints: no v2 table
+    (ck / "v2").mkdir()
+    for suffix in (".zip", ".json"):
+        shutil.copy(ROOT / "results" / "checkpoints" / f"samarl_fov90_h10_r3{suffix}", ck / "v2" / f"samarl_fov90_h10_r3{suffix}")
+    out = _table1(tmp_path, tmp_path, *args)
+    assert (tmp_path / "t" / "table1.md").read_text() == strict
+    assert "samarl on fov90_h10_r5 (v2): no checkpoint" in out
+    assert sorted(p.name for p in (tmp_path / "eval" / "v2").iterdir()) == ["samarl_fov90_h10_r3"]
+    v2 = (tmp_path / "t" / "table1_v2.md").read_text()
+    assert v2.startswith("# Table I v2: the learned rows on the 90° study's recipe\n\nThe learned rows")
+    table = pd.read_csv(tmp_path / "t" / "table1_v2.csv")
+    done = table[table["status"] == "evaluated"]
+    assert set(done["method"] + "_" + done["config"]) == {"orca_fov90_h10_r3", "orca_fov90_h10_r5",
+                                                           "orca_fov360_h10_r5", "orca-full_fov360_h10_r5",
+                                                           "samarl_fov90_h10_r3"}
+    assert set(done.loc[done["method"] == "orca", "folder"].map(lambda f: Path(f).parent.name)) == {"eval"}
+    again = _table1(tmp_path, tmp_path, *args)
+    assert again.count("(v2): no checkpoint") == 8 and again.count("(v2): cached") == 1
+
+
 def test_table1_rejects_bad_checkpoint_overrides(tmp_path):
     for bad, msg in [("samarl", "expected METHOD[@CONFIG]=PATH"), ("orca=x", "takes no checkpoint"),
                      ("samarl@fov45=x", "unknown configuration 'fov45'"), ("samarl=/no/such", "does not exist")]:

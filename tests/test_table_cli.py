@@ -89,3 +89,19 @@ def test_the_shipped_table_is_never_overwritten_unless_asked(evals, tmp_path, mo
     rc = cli.main(["table", str(evals["orca"]), "--out", str(fake / "table1"), "--paper-grid", "--overwrite-shipped"])
     assert rc == 0 and "| SAMARL | not trained yet / 93 |" in (fake / "table1.md").read_text()
     assert Path(shipped[0]).exists() and [p.read_bytes() if p.exists() else None for p in shipped] == before
+
+
+def test_title_and_notes_head_the_table_and_the_v2_table_is_shipped_too(evals, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "t"
+    assert cli.main(["table", str(evals["orca"]), "--out", str(out), "--title", "My table",
+                     "--note", "First paragraph.", "--note", "Second one."]) == 0
+    md = (tmp_path / "t.md").read_text()
+    assert md.startswith("# My table\n\nFirst paragraph.\n\nSecond one.\n\n| Method |")
+    tex = (tmp_path / "t.tex").read_text()
+    assert "\\caption{My table}" in tex and "% First paragraph." in tex
+    assert cli.main(["table", str(evals["orca"]), "--out", str(tmp_path / "plain")]) == 0
+    assert (tmp_path / "plain.md").read_text().startswith("# Table I: success rate and MR-SAN social score\n\n| Method |")
+    monkeypatch.chdir(repository_root())
+    capsys.readouterr()
+    assert cli.main(["table", str(evals["orca"]), "--out", "results/table1_v2"]) == 2
+    assert "would overwrite the shipped Table I" in capsys.readouterr().err

@@ -13,8 +13,9 @@ paper's full grid instead.
 Where it goes: one sweep folder writes ``<sweep>/table.*``; evaluation folders without
 ``--out`` print the Markdown table and write nothing, so a table of your own folders never
 lands in a file you did not name. The repository's ``results/table1.{md,csv,tex}`` is the
-shipped Table I: ``mrsan table1`` writes it; an ``--out`` that points there is refused
-unless ``--overwrite-shipped`` is given.
+shipped Table I, and ``results/table1_v2.{md,csv,tex}`` the v2 grid's: ``mrsan table1`` writes
+both; an ``--out`` that points there is refused unless ``--overwrite-shipped`` is given.
+``--title`` and ``--note`` head the Markdown (and the LaTeX caption and comments).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import sys
 from pathlib import Path
 
 SHIPPED_SUFFIXES = (".md", ".csv", ".tex")
+SHIPPED_STEMS = ("table1", "table1_v2")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,8 +40,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the paper's full grid: its three columns and every method, 'not trained yet' "
                         "where missing, other configurations in the raw metrics only (default: the "
                         "evaluated columns, custom ones named by their config's name:)")
+    p.add_argument("--title", default=None,
+                   help="the Markdown heading and LaTeX caption (default: Table I's)")
+    p.add_argument("--note", action="append", default=[], metavar="TEXT",
+                   help="a paragraph under the heading, before the table (repeatable): what sets it apart")
     p.add_argument("--overwrite-shipped", action="store_true",
-                   help="allow --out to replace the repository's shipped results/table1.* (which "
+                   help="allow --out to replace the repository's shipped results/table1{,_v2}.* (which "
                         "`mrsan table1` writes); refused without it")
 
 
@@ -67,10 +73,12 @@ def expand_dirs(dirs: list[str]) -> tuple[list[str], dict[str, tuple[str, str]],
 
 
 def shipped_table_paths() -> list[Path]:
-    """The repository's shipped Table I, ``results/table1.{md,csv,tex}``."""
+    """The repository's shipped tables, ``results/table1.{md,csv,tex}`` and Table I v2's
+    ``results/table1_v2.{md,csv,tex}``."""
     from mrsan.run_info import repository_root
 
-    return [repository_root() / "results" / f"table1{suffix}" for suffix in SHIPPED_SUFFIXES]
+    return [repository_root() / "results" / f"{stem}{suffix}" for stem in SHIPPED_STEMS
+            for suffix in SHIPPED_SUFFIXES]
 
 
 def check_not_shipped(out_stem: str, allowed: bool) -> None:
@@ -102,7 +110,10 @@ def run(args: argparse.Namespace) -> int:
     if not folders:
         raise ValueError("no finished evaluation in " + ", ".join(args.eval_dirs))
     # a sweep's table shows only its own rows and columns; evaluation folders get the paper's rows
-    table = build_table(folders, labels=labels, only_present=bool(sweeps) and not paper_grid, paper_grid=paper_grid)
+    from mrsan.eval.table import DEFAULT_TITLE
+
+    table = build_table(folders, labels=labels, only_present=bool(sweeps) and not paper_grid, paper_grid=paper_grid,
+                        title=args.title or DEFAULT_TITLE, notes=args.note)
     if out is None:
         sys.stdout.write(table_markdown(table))
         for w in table.warnings:

@@ -10,6 +10,12 @@ the user's own (``--checkpoint samarl=path/to/run``, which replaces the shipped 
 its cells say "not trained yet"; nothing is ever retrained here. Finally ``mrsan table``
 writes ``results/table1.{md,csv,tex}``.
 
+Table I v2 (issue 28): where ``<checkpoints>/v2/`` ships learned checkpoints (the v2 grid's,
+``make reproduce-v2``), the learned rows are evaluated again from them into
+``<eval-dir>/v2/`` and ``results/table1_v2.{md,csv,tex}`` is written: those rows beside the
+strict table's non-learned rows (the same folders), headed by what the v2 recipe changed
+(:data:`mrsan.table1_definition.V2_NOTES`). The strict table is written exactly as without it.
+
 A privileged row (``orca-full``, ``cadrl-full``) on a 360° configuration is not evaluated
 again: with a 360° field of view, full perception sees exactly what the robot's own view
 sees, so its episodes are the FOV row's (tested). Its folder is derived from the FOV row's,
@@ -185,35 +191,38 @@ def checkpoint_file(path: str | Path) -> Path:
     return policy_file(p / "final") or policy_file(p) or resolve_checkpoint(p)
 
 
-def run(args: argparse.Namespace) -> int:
+def evaluate_cells(args: argparse.Namespace, methods: list[str], checkpoints: Path, eval_dir: Path,
+                   overrides: dict[tuple[str, str], str], shared: dict[tuple[str, str], list[Path]] | None = None,
+                   tag: str = "") -> list[Path] | int:
+    """Evaluate (or find cached) every cell of one table; its evaluation folders, or ``mrsan eval``'s
+    non-zero exit code. ``shared`` gives the cells of rows taken from another table as they are
+    (the v2 table's non-learned rows: the strict table's folders)."""
     from mrsan.cli import main as cli
     from mrsan.table1_definition import METHODS
 
-    methods = [m for m in (args.methods or ",".join(METHODS)).split(",") if m]
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:
-        raise ValueError(f"--methods has {unknown[0]!r}; Table I methods are {', '.join(METHODS)}")
-    overrides = parse_overrides(args.checkpoint)
     configs = Path(_repo_path("configs", "env"))
-    cells = []  # evaluation folders that enter the table
+    cells: list[Path] = []  # evaluation folders that enter the table
     for config in TABLE1_SETTINGS:
         config_file = configs / f"{config}.yaml"
         for method in METHODS:
+            if shared is not None and (method, config) in shared:
+                cells += shared[(method, config)]
+                continue
             stem = METHODS[method].stem
             seeds: list[tuple[str, Path | None]] = [("", None)]
             if stem is not None:
                 given = overrides.get((method, config))
                 seeds = ([("", checkpoint_file(given))] if given
-                         else shipped_seeds(Path(args.checkpoints), stem, config))
+                         else shipped_seeds(checkpoints, stem, config))
                 if not seeds:
-                    print(f"{method} on {config}: no checkpoint in {args.checkpoints} -> not trained yet")
+                    print(f"{method} on {config}{tag}: no checkpoint in {checkpoints} -> not trained yet")
                     continue
             for suffix, ckpt in seeds:
-                name = f"{method} on {config}" + (f" (seed file {ckpt.name})" if suffix else "")
-                folder = Path(args.eval_dir) / f"{method}_{config}{suffix}"
+                name = f"{method} on {config}{tag}" + (f" (seed file {ckpt.name})" if suffix else "")
+                folder = eval_dir / f"{method}_{config}{suffix}"
                 key = cell_key(method, config_file, args.episodes, ckpt)
                 if full_view_is_fov_view(method, config):
-                    base = Path(args.eval_dir) / f"{METHODS[method].full_of}_{config}{suffix}"
+                    base = eval_dir / f"{METHODS[method].full_of}_{config}{suffix}"
                     if base not in cells:
                         print(f"{name}: derived from {base}, which is not in the table -> left out")
                         continue
@@ -244,7 +253,49 @@ def run(args: argparse.Namespace) -> int:
                     return code
                 write_json(folder / CELL_FILE, key)
                 cells.append(folder)
+    return cells
+
+
+def has_learned_checkpoint(folder: Path) -> bool:
+    """Whether ``folder`` ships a checkpoint of one of the PPO-trained rows in some column."""
+    from mrsan.table1_definition import LEARNED, METHODS
+
+    return any(shipped_seeds(folder, METHODS[m].stem, c) for m in LEARNED for c in TABLE1_SETTINGS)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mrsan.cli import main as cli
+    from mrsan.table1_definition import LEARNED, METHODS, V2_FOLDER, V2_NOTES, V2_SUFFIX, V2_TITLE
+
+    methods = [m for m in (args.methods or ",".join(METHODS)).split(",") if m]
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ValueError(f"--methods has {unknown[0]!r}; Table I methods are {', '.join(METHODS)}")
+    overrides = parse_overrides(args.checkpoint)
+    eval_dir = Path(args.eval_dir)
+    cells = evaluate_cells(args, methods, Path(args.checkpoints), eval_dir, overrides)
+    if isinstance(cells, int):
+        return cells
     if not cells:
         raise ValueError("nothing was evaluated")
     # the shipped table's writer: the paper's grid, and results/table1.* may be replaced
-    return cli(["table", *map(str, cells), "--out", args.out, "--paper-grid", "--overwrite-shipped"])
+    code = cli(["table", *map(str, cells), "--out", args.out, "--paper-grid", "--overwrite-shipped"])
+    v2_checkpoints = Path(args.checkpoints) / V2_FOLDER
+    if code or not has_learned_checkpoint(v2_checkpoints):
+        return code
+    # Table I v2: the v2 grid's learned rows beside the strict table's other rows
+    shared: dict[tuple[str, str], list[Path]] = {}
+    for folder in cells:
+        run_info = json.loads((folder / "run.json").read_text())
+        if run_info["method"] not in LEARNED:
+            shared.setdefault((run_info["method"], run_info["config"]), []).append(folder)
+    for method in METHODS:  # a non-learned row missing from the strict table stays missing here
+        for config in TABLE1_SETTINGS:
+            if method not in LEARNED:
+                shared.setdefault((method, config), [])
+    v2_cells = evaluate_cells(args, methods, v2_checkpoints, eval_dir / V2_FOLDER, {}, shared, tag=" (v2)")
+    if isinstance(v2_cells, int):
+        return v2_cells
+    notes = [arg for note in V2_NOTES for arg in ("--note", note)]
+    return cli(["table", *map(str, v2_cells), "--out", args.out + V2_SUFFIX, "--paper-grid", "--overwrite-shipped",
+                "--title", V2_TITLE, *notes])
