@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 reproduce reproduce-v2 figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
+.PHONY: install test table1 heldout reproduce reproduce-v2 figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
 
 install: $(STAMP)
 
@@ -23,6 +23,12 @@ test: install
 
 table1: install
 	$(BIN)/mrsan table1
+
+# Issue 28's held-out check: every learned row of Table I v2 (and the hand-written reference) on
+# as many test cases beyond the 500 that the tables evaluate -> results/heldout/heldout.{md,json}
+# (cached like table1's cells; run `make table1` first)
+heldout: install
+	$(BIN)/mrsan heldout $(sort $(wildcard results/eval/v2/samarl*)) $(sort $(wildcard results/eval/scripted_*))
 
 # Figures of Table I's runs (paper Fig. 3: curves with seed bands per column; Fig. 4: one test
 # case under the three learned methods), from the committed run folders and checkpoints.

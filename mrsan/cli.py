@@ -19,6 +19,7 @@ COMMANDS = {
     "train": ("mrsan.commands.train", "train or resume a method from an experiment YAML"),
     "eval": ("mrsan.commands.eval", "evaluate a method on a configuration's fixed test suite"),
     "table1": ("mrsan.commands.table1", "the main job: evaluate every method on Table I and build it"),
+    "heldout": ("mrsan.commands.heldout", "check test-suite results on held-out test cases no table evaluates"),
     "table": ("mrsan.commands.table", "build Table I from evaluation folders or a sweep folder"),
     "sweep": ("mrsan.commands.sweep", "train and evaluate a grid of runs (local process pool or Ray)"),
     "diagnose": ("mrsan.commands.diagnose", "why episodes fail: every collision with what the robot had seen"),

@@ -42,7 +42,7 @@ class EvalSection:
 
     episodes: int = 500
     workers: int = 1
-    suite: Literal["test", "validation"] = "test"
+    suite: Literal["test", "validation", "held-out"] = "test"
 
     def validate(self) -> None:
         if self.episodes < 1:
@@ -76,8 +76,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", required=True, help="experiment YAML with an env: section")
     p.add_argument("--episodes", type=int, default=None, help="test cases (default 500 or eval.episodes)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default 1 or eval.workers)")
-    p.add_argument("--suite", choices=("test", "validation"), default=None,
-                   help="which fixed seed suite (default test)")
+    p.add_argument("--suite", choices=("test", "validation", "held-out"), default=None,
+                   help="which fixed seed suite (default test; held-out: the test cases from 500 on, "
+                        "which no table evaluates)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -100,7 +101,12 @@ def run(args: argparse.Namespace) -> int:
     kind = args.suite or section.suite
     if episodes < 1 or workers < 1:
         raise ValueError("--episodes and --workers must be >= 1")
-    suite = make_suite(exp.env, episodes, kind)
+    if kind == "held-out":  # the test cases from 500 on (mrsan heldout)
+        from mrsan.eval.heldout import held_out_suite
+
+        suite = held_out_suite(exp.env, episodes)
+    else:
+        suite = make_suite(exp.env, episodes, kind)
     out = Path(args.out)
 
     started = dt.datetime.now(dt.timezone.utc)

@@ -152,6 +152,9 @@ def load_entry(folder: str | Path, method: str | None = None, config: str | None
         if not p.is_file():
             raise FileNotFoundError(f"{p} does not exist; is {str(folder)!r} an `mrsan eval --out` folder?")
     run = json.loads(run_path.read_text())
+    kind = run.get("suite", {}).get("kind", "test")
+    if kind != "test":
+        raise ValueError(f"{folder} was evaluated on the {kind} suite; a table holds test-suite evaluations only")
     summary = json.loads(sum_path.read_text())
     return Entry(str(method or run["method"]), str(config or run["config"]), str(folder), run, summary)
 
