@@ -71,5 +71,12 @@ def test_train_bench_set_reaches_every_case_but_the_mlp_yardstick(tmp_path):
     assert samarl.sections["model"]["critic_kwargs"] == {"local_extractor": "actor"}
     assert "n_epochs" not in (mlp.sections.get("ppo") or {})
     assert mlp.sections["model"] == {"extractor": "mlp", "centralized_critic": True}
+    # the v2 cases: the v2 grid's set: and method_set: keys over the method's Table I config
+    v2 = _experiment("samarl-v2", 100, "native", 1, tmp_path)
+    assert v2.sections["ppo"]["n_epochs"] == 3 and v2.sections["model"]["critic_kwargs"] == {"local_extractor": "actor"}
+    srnn = _experiment("samarl-srnn-v2", 100, "native", 1, tmp_path)
+    assert srnn.sections["ppo"]["n_epochs"] == 3 and srnn.method == "samarl-srnn"
+    assert "critic_kwargs" not in (srnn.sections.get("model") or {})  # method_set: samarl only
+    assert "imitate" not in srnn.sections["train"]  # the 90° recipe (config_set) is no throughput setting
     done = _mrsan(tmp_path, "bench", "train", "--set", "n_epochs=3", "--env-steps", "10")
     assert done.returncode != 0 and "--set 'n_epochs=3'" in done.stderr and "Traceback" not in done.stderr

@@ -4,6 +4,9 @@ Runs ``mrsan.marl.train.train`` on 90° 10&3 (no validation, no mid-run checkpoi
 process for the MLP extractor (the default model with ``extractor: mlp``: the yardstick)
 and for each learned method's Table I configuration as it is trained (its
 ``configs/<method>_fov90_h10_r3.yaml``: SAMARL with its ST critic, SAMARL-SRNN, SAMARL-PPO),
+and each one as the v2 grid trains it (:data:`V2_CASES`: the grid file's ``set:`` and
+``method_set:`` keys over that config; its 90° recipe of ``config_set:`` — the clone, the
+behaviour-cloning term — is not a throughput setting and is left out),
 plus, on request (``--cases``), variants of them (:data:`CASE_MODEL`), with the defaults of ``mrsan train``
 (``--compile`` sets ``train.compile``), and reports env-steps/s (one Δt of the team)
 after the first rollout and update (the rate a long run trains at; one-time costs such as
@@ -36,8 +39,33 @@ CASE_MODEL = {
     # ST-transformer of its own over the same view
     "samarl-shared-view": {"critic_kwargs": {"local_extractor": "actor"}},
 }
-#: the cases a run measures when ``--cases`` is not given: the Table I configurations
-DEFAULT_CASES = ("mlp", "samarl", "samarl-srnn", "samarl-ppo")
+#: the v2 grid (issue 28) and the cases that measure its settings: case -> the method whose
+#: Table I config it trains with the grid's ``set:`` and ``method_set:`` keys over it
+V2_GRID = "configs/sweeps/table1_v2.yaml"
+V2_CASES = {"samarl-v2": "samarl", "samarl-srnn-v2": "samarl-srnn", "samarl-ppo-v2": "samarl-ppo"}
+CASES |= {case: CASES[method] for case, method in V2_CASES.items()}
+#: the cases a run measures when ``--cases`` is not given: the Table I configurations, strict and v2
+DEFAULT_CASES = ("mlp", "samarl", "samarl-srnn", "samarl-ppo", *V2_CASES)
+
+
+def extractor_of(exp) -> str:
+    """The features extractor an experiment trains (its model section over its method's architecture)."""
+    from mrsan.table1_definition import with_method_model
+
+    return with_method_model(exp.method, exp.sections.get("model")).get("extractor", "st_transformer")
+
+
+def v2_settings(case: str) -> dict[str, dict]:
+    """section -> keys that the v2 grid's ``set:`` and ``method_set:`` give a v2 case's method."""
+    from mrsan.run_info import repository_root
+    from mrsan.sweep.grid import load_grid
+
+    grid = load_grid(repository_root() / V2_GRID)
+    out: dict[str, dict] = {}
+    for key, value in {**grid.set, **grid.method_set.get(V2_CASES[case], {})}.items():
+        section, _, name = key.partition(".")
+        out.setdefault(section, {})[name] = value
+    return out
 
 
 def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path, compiled: bool = False,
@@ -53,6 +81,8 @@ def _experiment(case: str, env_steps: int, backend: str, threads: int, tmp: Path
         data = yaml.safe_load((repository_root() / CASES[case]).read_text())
     if case in CASE_MODEL:
         data["model"] = dict(data.get("model") or {}) | CASE_MODEL[case]
+    for section, keys in (v2_settings(case) if case in V2_CASES else {}).items():
+        data[section] = dict(data.get(section) or {}) | keys
     data["train"] = dict(data.get("train") or {}) | {
         "env_steps": env_steps, "eval_episodes": 0, "checkpoint_minutes": 1e6, "progress_bar": False,
         "vec_backend": backend, "torch_threads": threads}
@@ -108,6 +138,7 @@ def run_train_bench(args: argparse.Namespace) -> int:
                "env": "fov90_h10_r3", "env_steps": env_steps, "torch_threads": threads,
                "compile": compiled, "configs": {k: v for k, v in CASES.items() if v and k in cases},
                "model_overrides": {k: v for k, v in CASE_MODEL.items() if k in cases},
+               "v2_settings": {k: v2_settings(k) for k in V2_CASES if k in cases},
                "set": overrides, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -124,12 +155,12 @@ def run_train_bench(args: argparse.Namespace) -> int:
                     steady = info["env_steps_per_s"]
                 rates[case] = steady
                 results["runs"].append({"case": case, "config": CASES[case], "model_overrides": CASE_MODEL.get(case),
-                                        "extractor": exp.sections.get("model", {}).get("extractor", "st_transformer"),
+                                        "extractor": extractor_of(exp),
                                         "backend": backend,
                                         "env_steps": info["env_steps"], "wall_s": info["wall_s"],
                                         "env_steps_per_s": steady, "agent_steps_per_s": steady * 3,
                                         "whole_run_env_steps_per_s": info["env_steps_per_s"]})
-                print(f"{backend:9s} {case:12s} {steady:8.0f} env-steps/s after the first update "
+                print(f"{backend:9s} {case:18s} {steady:8.0f} env-steps/s after the first update "
                       f"({info['env_steps_per_s']:.0f} over the whole run of {info['wall_s']:.1f} s)",
                       flush=True, file=status)
             for r in results["runs"]:

@@ -31,8 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env-steps", type=int, help="budget per run (train: default 20000; learn: the stage's)")
     p.add_argument("--backends", default="supersuit,native", help="vec backends to measure (train)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (train)")
-    p.add_argument("--cases", help="train: comma-separated cases, from mlp,samarl,samarl-srnn,samarl-ppo (the default: all four) "
-                   "and samarl-shared-view (SAMARL whose critic reads the actor's view features)")
+    p.add_argument("--cases", help="train: comma-separated cases, from mlp, samarl, samarl-srnn, samarl-ppo (the strict "
+                   "Table I configurations), samarl-v2, samarl-srnn-v2, samarl-ppo-v2 (the same as the v2 grid "
+                   "trains them: configs/sweeps/table1_v2.yaml's set: and method_set: keys; the default: these "
+                   "seven) and samarl-shared-view (SAMARL whose critic reads the actor's view features)")
     p.add_argument("--compile", action="store_true", help="train: with train.compile true (default: as mrsan train, eager)")
     p.add_argument("--config", help="profile: the experiment YAML to profile (default configs/samarl_fov90_h10_r3.yaml)")
     p.add_argument("--iterations", type=int, default=6, help="profile: rollout+update iterations timed")
