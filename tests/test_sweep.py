@@ -168,6 +168,9 @@ def test_a_learned_cell_evaluates_and_ships_the_policy_the_grid_names(tmp_path):
     evaluated = json.loads((folder / "eval" / "run.json").read_text())  # the evaluation read that policy
     assert evaluated["checkpoint"] == str(chosen / "policy.zip") and evaluated["training_seed"] == 0
     assert evaluated["training_budget"]["env_steps"] == done["policy_env_steps"]
+    last = json.loads((folder / "eval_last" / "run.json").read_text())  # and the last policy beside it
+    assert last["checkpoint"] == str(folder / "train" / "final" / "policy.zip")
+    assert last["suite"] == evaluated["suite"]
     assert _checkpoint(folder / "train", "final") == folder / "train" / "final" / "policy.zip"  # `policy: final`
     # a run without best/ (keep_best off) is refused with what to do
     grid = tiny_grid(tmp_path / "off", methods=["samarl"], seeds=[0],

@@ -35,7 +35,11 @@ def _sweep(root: Path, with_odd: bool = False) -> Path:
     cells.update(odd if with_odd else {})
     _write(root / "sweep.json", {"grid": "g.yaml", "name": "g", "cells": cells})
     done = root / "samarl_a_s0"  # finished after one resume: wall summed over both segments
-    _write(done / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.648}}})
+    _write(done / "eval" / "summary.json", {"metrics": {"success_rate": {"value": 0.648},
+                                                        "collision_human_rate": {"value": 0.252},
+                                                        "collision_robot_rate": {"value": 0.05},
+                                                        "timeout_rate": {"value": 0.0504}}})
+    _write(done / "eval_last" / "summary.json", {"metrics": {"success_rate": {"value": 0.61}}})
     _write(done / "done.json", {"success_rate": 0.648, "env_steps": 500435, "host": "vm", "policy": "best",
                                 "policy_env_steps": 356000})
     _write(done / "train" / "run.json", {"wall_s": 5400.0, "segments": [{}, {}], "env_steps": 500435})
@@ -69,6 +73,9 @@ def test_every_cell_gets_its_state_point_result_and_wall_time(tmp_path):
     assert (done["state"], done["env_steps"], done["evaluated_point"], done["test_success_pct"],
             done["train_wall_min"], done["segments"], done["eval_host"]) == (
         "done", 500435, "best: 3.56e+05 env steps", 64.8, 90.0, 2, "vm")
+    assert (done["coll_human_pct"], done["coll_robot_pct"], done["timeout_pct"], done["last_success_pct"]) == (
+        25.2, 5.0, 5.0, 61.0)  # failures by kind, and the last policy beside the best point
+    assert rows["cadrl_a_s0"]["last_success_pct"] is None and rows["cadrl_a_s0"]["coll_human_pct"] is None
     part = rows["samarl_b_s0"]
     assert (part["state"], part["env_steps"], part["train_wall_min"], part["starts_from"],
             part["test_success_pct"]) == ("part-way", 119008, 30.0, "samarl_a_s0", None)

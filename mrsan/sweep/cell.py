@@ -10,6 +10,7 @@ disk and a killed driver loses nothing::
     train/            the ``mrsan train`` run folder, the same for every trainer (mrsan.run_folder: run.json,
                       curve.csv, checkpoints/, final/ and best/ with policy.zip or policy.pt and policy.json)
     eval/             the ``mrsan eval`` folder on the test suite (episodes.csv, summary.json)
+    eval_last/        the same for the last policy, where the evaluated one is another (``policy: best``)
     done.json         written last, when the evaluation has finished: the cell is done
     lock              pid and host of the process running the cell (stale when that pid is gone)
     cell.log          the output of every attempt
@@ -43,6 +44,7 @@ from mrsan.run_info import write_json
 from mrsan.sweep.grid import Cell, write_cell
 
 DONE_FILE, CELL_FILE, LOCK_FILE, ERROR_FILE = "done.json", "cell.json", "lock", "error.txt"
+LAST_EVAL = "eval_last"  # the last policy's evaluation, where the evaluated point is another
 
 
 class CellFailed(RuntimeError):
@@ -293,12 +295,14 @@ def main(argv: list[str] | None = None) -> int:
                  "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
         if _interrupted(cli(train), train, cell):
             return INTERRUPTED
-        (out / "eval" / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
-        evaluate = ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
-                    str(_checkpoint(out / "train", cell.policy)), "--episodes", str(cell.eval_episodes),
-                    "--workers", "1", "--out", str(out / "eval")]
-        if _interrupted(cli(evaluate), evaluate, cell):
-            return INTERRUPTED
+        # the evaluated point, then the last policy too where that is another (policy: best)
+        for policy, folder in [(cell.policy, "eval")] + ([("final", LAST_EVAL)] if cell.policy != "final" else []):
+            (out / folder / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
+            evaluate = ["eval", "--method", cell.method, "--config", str(out / "experiment.yaml"), "--checkpoint",
+                        str(_checkpoint(out / "train", policy)), "--episodes", str(cell.eval_episodes),
+                        "--workers", "1", "--out", str(out / folder)]
+            if _interrupted(cli(evaluate), evaluate, cell):
+                return INTERRUPTED
         summary = json.loads((out / "eval" / "summary.json").read_text())
         done = {"name": cell.name, "success_rate": summary["metrics"]["success_rate"]["value"],
                 "env_steps": env_steps_done(out), "wall_s": round(time.time() - started, 1),

@@ -1,5 +1,8 @@
 """Every run of a sweep folder in one table: its state, budget, evaluated point, test result and wall time.
 
+Besides the test success of the evaluated point: its failures by kind (``eval/summary.json``)
+and the last policy's success (``eval_last/``, which a cell of ``policy: best`` also evaluates).
+
 ``mrsan sweep GRID --out DIR --status`` writes it as ``DIR/runs.md`` and ``DIR/runs.csv``
 (and prints the Markdown): first one line per (method, configuration) with a column per
 seed (test success and training minutes, or how far the run is), then one row per cell of
@@ -19,14 +22,23 @@ from pathlib import Path
 from typing import Any
 
 from mrsan.run_folder import RunFolder, read_json
-from mrsan.sweep.cell import DONE_FILE, ERROR_FILE, env_steps_done, holder, is_done
+from mrsan.sweep.cell import DONE_FILE, ERROR_FILE, LAST_EVAL, env_steps_done, holder, is_done
 
 COLUMNS = ("cell", "method", "config", "seed", "state", "starts_from", "env_steps", "budget",
-           "evaluated_point", "test_success_pct", "train_wall_min", "segments", "eval_host")
+           "evaluated_point", "test_success_pct", "coll_human_pct", "coll_robot_pct", "timeout_pct",
+           "last_success_pct", "train_wall_min", "segments", "eval_host")
+#: failure kinds of the evaluated point (its eval/summary.json metric -> column)
+FAILURES = {"collision_human_rate": "coll_human_pct", "collision_robot_rate": "coll_robot_pct",
+            "timeout_rate": "timeout_pct"}
 
 
 def _number(value: Any) -> float | None:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
+def _pct(fraction: Any) -> float | None:
+    value = _number(fraction)
+    return None if value is None else round(100 * value, 1)
 
 
 STATES = ("done", "running", "part-way", "pending", "failed")
@@ -57,11 +69,15 @@ def cell_row(name: str, cell: dict[str, Any], folder: Path) -> dict[str, Any]:
     if point is not None and done.get("policy"):
         point = f"{done['policy']}: {point}"
     success = _number(done.get("success_rate"))
+    metrics = read_json(folder / "eval" / "summary.json").get("metrics", {}) if done else {}
+    last = read_json(folder / LAST_EVAL / "summary.json").get("metrics", {}).get("success_rate", {}) if done else {}
     return {
         "cell": name, "group": cell.get("group") or cell.get("method"), "method": cell.get("method"), "config": cell.get("config"), "seed": cell.get("seed"),
         "state": _state(folder, env_steps), "starts_from": cell.get("init_from"),
         "env_steps": env_steps or None, "budget": cell.get("env_steps"), "evaluated_point": point,
         "test_success_pct": None if success is None else round(100 * float(success), 1),
+        **{column: _pct(metrics.get(metric, {}).get("value")) for metric, column in FAILURES.items()},
+        "last_success_pct": _pct(last.get("value")),
         "train_wall_min": None if wall_s is None else round(float(wall_s) / 60, 1),
         "segments": len(segments) or None, "eval_host": done.get("host") or None,
     }
@@ -114,8 +130,9 @@ def to_markdown(rows: list[dict[str, Any]]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(_cell_text(r[c]) for c in COLUMNS) + " |" for r in rows]
     summary = ", ".join(f"{states.count(s)} {s}" for s in STATES if s in states)
-    return (f"{len(rows)} cells: {summary}. Test success on the test suite of the evaluated point; "
-            "minutes: wall time of training summed over resumed segments (other runs may have shared "
+    return (f"{len(rows)} cells: {summary}. Test success on the test suite of the evaluated point, "
+            "its failures by kind (collisions with humans, between robots, timeouts) and the last "
+            "policy's success where the evaluated point is another; minutes: wall time of training summed over resumed segments (other runs may have shared "
             "the cores).\n\n" + by_seed_markdown(rows) + "\n" + "\n".join(lines) + "\n")
 
 
