@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: install test table1 heldout reproduce reproduce-v2 figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
+.PHONY: install test table1 heldout figures-v2 reproduce reproduce-v2 figures diagnose bench bench-learn study-s1 study-s3 study-90 study-360 study-srnn-critic finals demo clean-cache
 
 install: $(STAMP)
 
@@ -39,6 +39,19 @@ figures: install
 	$(BIN)/mrsan plot trajectories --case test:0 --config configs/env/fov90_h10_r3.yaml \
 	  --methods samarl-ppo,samarl-srnn,samarl --out results/figures/trajectories_learned_fov90_h10_r3_case0.png \
 	  --checkpoints samarl-ppo=$(CK)/samarl_ppo_fov90_h10_r3.zip,samarl-srnn=$(CK)/samarl_srnn_fov90_h10_r3.zip,samarl=$(CK)/samarl_fov90_h10_r3.zip
+	$(MAKE) --no-print-directory figures-v2
+
+# Table I v2's figures: its curves (mean ± CI over the seeds trained so far) and, per column, test
+# case 0 under the hand-written reference and every learned method whose v2 policy is shipped.
+V2CK := results/checkpoints/v2
+figures-v2: install
+	$(BIN)/mrsan plot curves results/runs/table1_v2 --out results/figures/learning_curves_table1_v2.png
+	@for c in fov90_h10_r3 fov90_h10_r5 fov360_h10_r5; do m=scripted; k=; \
+	  for pair in samarl-ppo:samarl_ppo samarl-srnn:samarl_srnn samarl:samarl; do \
+	    f=$(V2CK)/$${pair#*:}_$$c.zip; [ -f $$f ] || continue; m=$$m,$${pair%%:*}; k=$$k$${k:+,}$${pair%%:*}=$$f; done; \
+	  echo "trajectories on $$c: $$m"; \
+	  $(BIN)/mrsan plot trajectories --case test:0 --config configs/env/$$c.yaml --methods $$m \
+	    $${k:+--checkpoints $$k} --out results/figures/trajectories_v2_$${c}_case0.png || exit 1; done
 
 # Why SAMARL fails on 90° 10&3: every collision of the 500 test cases (the from-scratch policies
 # of seeds 0 and 1 that docs/results.md's analysis is about; the 90° 10&5 one and the S1-curriculum

@@ -55,16 +55,19 @@ def run_case(method: str, checkpoint: str | None, env_cfg: EnvConfig, seed: int)
 
 
 def _limits(trace: EpisodeTrace) -> float:
-    return trace.arena_radius + 1.5
+    """Half the side of the square drawn: the arena and a margin, widened to hold every robot's path
+    (the hand-written policy's lane runs at 7.5 m, outside the 5 m circle)."""
+    reach = float(np.abs(trace.robots[..., :2]).max()) + 0.8 if trace.robots.size else 0.0
+    return max(trace.arena_radius + 1.5, reach)
 
 
 def _title(r: CaseResult) -> str:
     return f"{r.label}: {r.row['outcome']}, {r.row['time']:.1f} s"
 
 
-def draw_trajectories(ax, r: CaseResult, norm: Normalize, cmap, marker_every: int) -> Any:
+def draw_trajectories(ax, r: CaseResult, norm: Normalize, cmap, marker_every: int, lim: float | None = None) -> Any:
     tr = r.trace
-    lim = _limits(tr)
+    lim = _limits(tr) if lim is None else lim
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")
@@ -104,9 +107,10 @@ def trajectories_figure(results: Sequence[CaseResult], out: str | Path, marker_e
     cmap = plt.get_cmap("viridis")
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n + 0.8, 4.4), squeeze=False)
     sc = None
+    lim = max(_limits(r.trace) for r in results)  # one scale for every panel
     for ax, r in zip(axes[0], results):
         every = max(1, int(round(marker_every_s / r.trace.time_step)))
-        sc = draw_trajectories(ax, r, norm, cmap, every) or sc
+        sc = draw_trajectories(ax, r, norm, cmap, every, lim) or sc
     if sc is not None:
         cb = fig.colorbar(sc, ax=list(axes[0]), fraction=0.025, pad=0.02)
         cb.set_label("time (s)")
