@@ -84,8 +84,15 @@ def test_a_run_with_imitate_records_it_and_a_resume_does_not_clone_again(tmp_pat
     (dagger,) = info["imitation"]["dagger"]  # one round: the actor drove 2 more cases, all labelled again
     assert dagger["round"] == 1 and dagger["samples"] > info["imitation"]["samples"]
     assert "train.imitate: actor cloned" in capsys.readouterr().out
+    # the policy says it started from a clone, and what the clone phase cost (beside PPO's wall_s)
+    meta = json.loads((out / "final" / "policy.json").read_text())
+    phase = info["imitation"]["phase_wall_s"]
+    assert meta["imitation"] == {"demonstrator": "scripted-macro", "episodes": 2, "dagger_rounds": 1,
+                                 "kept_clone": info["imitation"].get("kept_clone"), "wall_s": phase}
+    assert phase >= info["imitation"]["collect_wall_s"] + info["imitation"]["dagger"][0]["wall_s"]
     train(exp, tmp_path / "run", env_steps=32)
     assert "train.imitate" not in capsys.readouterr().out
+    assert json.loads((out / "final" / "policy.json").read_text())["imitation"] == meta["imitation"]  # resumed
 
 
 def test_dagger_labels_the_states_the_actor_visits(tmp_path):
@@ -235,3 +242,16 @@ def test_an_unknown_imitate_lr_schedule_is_a_one_line_error(tmp_path):
 
         learned_method(_experiment(tmp_path, imitate="scripted-macro", imitate_lr_schedule="linear"))
     assert "\n" not in str(err.value)
+
+
+def test_a_clone_record_written_before_its_phase_time_gives_a_partial_time():
+    from mrsan.marl.train import imitation_summary
+
+    old = {"demonstrator": "scripted-macro", "episodes": 200, "collect_wall_s": 29.0, "wall_s": 51.5,
+           "dagger": [{"round": 1, "wall_s": 367.2}, {"round": 2, "wall_s": 704.2}],
+           "kept_clone": {"index": 2, "success_rate": 0.8}}
+    assert imitation_summary(old) == {"demonstrator": "scripted-macro", "episodes": 200, "dagger_rounds": 2,
+                                      "kept_clone": {"index": 2, "success_rate": 0.8}, "wall_s": 1151.9,
+                                      "wall_s_partial": True}
+    assert imitation_summary(old | {"phase_wall_s": 1300.0})["wall_s"] == 1300.0
+    assert imitation_summary(None) is None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -83,6 +84,24 @@ def test_a_learned_policy_acts_under_the_zone_it_was_trained_with():
     old = LearnedPolicy(None, {"env": {k: v for k, v in env.items() if k != "macro_turn_zone"}}, "old.zip")
     assert episode_env_config("samarl", cfg, old).macro_turn_zone == 0.0  # written before the key: off
     old.check_env(cfg)
+
+
+def test_a_policy_trained_with_the_zone_evaluates_on_the_columns_own_config(tmp_path):
+    """Table I v2's 90° policies (zone 0.2) on configs/env/fov90_h10_r3.yaml (no zone key): the
+    zone is the method's, not the test case's, so they load and act under their own zone."""
+    from mrsan.cli import main
+    from mrsan.eval.learned import load_policy
+    from mrsan.run_info import repository_root
+
+    ckpt = repository_root() / "results" / "checkpoints" / "v2" / "samarl_fov90_h10_r3.zip"
+    cfg = make_env_config(fov_deg=90, num_humans=10, num_robots=3)
+    pol = load_policy(str(ckpt), cfg)
+    assert pol.required_env()["macro_turn_zone"] == 0.2
+    assert main(["eval", "--method", "samarl", "--checkpoint", str(ckpt), "--config",
+                 str(repository_root() / "configs" / "env" / "fov90_h10_r3.yaml"), "--episodes", "1",
+                 "--out", str(tmp_path / "e"), "--no-progress"]) == 0
+    run = json.loads((tmp_path / "e" / "run.json").read_text())
+    assert run["env"]["macro_turn_zone"] == 0.0 and run["resolved_env"]["macro_turn_zone"] == 0.2
 
 
 def test_physics_limits_hold_with_the_zone():

@@ -41,9 +41,12 @@ class LearnedPolicy(Policy):
         trained = self.meta["env"]
         return {"action_mode": self.action_mode, **{k: trained.get(k, d) for k, d in ACTION_KEYS.items()}}
 
-    def check_env(self, env_cfg: EnvConfig) -> None:
+    def check_env(self, env_cfg: EnvConfig, action_keys: bool = True) -> None:
+        """A one-line error if ``env_cfg`` does not match the checkpoint's layout (and, with
+        ``action_keys``, the action keys it acts under: an episode's env has them from
+        :meth:`required_env`, a configuration file need not)."""
         trained = self.meta["env"]
-        for key in LAYOUT_KEYS + tuple(ACTION_KEYS):
+        for key in LAYOUT_KEYS + (tuple(ACTION_KEYS) if action_keys else ()):
             if trained.get(key, ACTION_KEYS.get(key)) != getattr(env_cfg, key):
                 raise ValueError(f"checkpoint {self.source} was trained with {key}={trained.get(key)!r} "
                                  f"but the env has {key}={getattr(env_cfg, key)!r}")
@@ -74,5 +77,5 @@ def load_policy(checkpoint: str | None, env_cfg: EnvConfig) -> LearnedPolicy:
     torch.set_num_threads(1)
     policy, meta = load_policy_checkpoint(checkpoint)
     learned = LearnedPolicy(policy, meta, str(checkpoint))
-    learned.check_env(env_cfg)
+    learned.check_env(env_cfg, action_keys=False)  # its episodes run under its action keys (required_env)
     return learned

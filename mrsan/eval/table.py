@@ -343,6 +343,19 @@ def _warm_start(checkpoint: str | None) -> str | None:
     return f"a {team} policy" + (f" of {steps:.3g} env steps" if isinstance(steps, (int, float)) else "")
 
 
+def _clone_phase(checkpoint: str | None) -> str | None:
+    """'cloning <demonstrator> (...)' for a policy whose run cloned a demonstrator before PPO
+    (``imitation`` in its metadata: ``mrsan.marl.train.imitation_summary``), else None."""
+    cloned = _policy_meta(checkpoint).get("imitation")
+    if not isinstance(cloned, dict):
+        return None
+    wall = cloned.get("wall_s")
+    minutes = (f"; {'at least ' if cloned.get('wall_s_partial') else ''}{wall / 60:.0f} min more"
+               if isinstance(wall, (int, float)) else "")
+    return (f"cloning {cloned.get('demonstrator')} ({cloned.get('episodes')} demonstration episodes and "
+            f"{cloned.get('dagger_rounds')} DAgger rounds{minutes})")
+
+
 def budget_text(table: Table, method: str) -> str:
     """Training budget of a learned method's evaluated checkpoints (footnote text)."""
     found = []
@@ -364,6 +377,9 @@ def budget_text(table: Table, method: str) -> str:
         start = _warm_start(e.checkpoint)
         if start:
             text += f", after an actor start from {start}"
+        cloned = _clone_phase(e.checkpoint)
+        if cloned:
+            text += f", after {cloned}"
         found.append(f"{c}: {text}")
     return "; ".join(found) if found else "not trained yet"
 

@@ -185,7 +185,8 @@ def train(exp: Experiment, out_dir: str | Path, *, env_steps: int | None = None,
     curve = CurveWriter(run.curve, keep_until_env_steps=state.env_steps if resuming else None)
     seeds = validation_seeds(exp.env, tc.eval_episodes)
     save = lambda: _save_checkpoint(run, model, venv, state)  # noqa: E731
-    policy_meta = _policy_metadata(exp, resolved, tc, state, info.get("init_actor_from"))
+    policy_meta = _policy_metadata(exp, resolved, tc, state, info.get("init_actor_from"),
+                                   imitation_summary(info.get("imitation")))
     keeper = _best_policy_keeper(run, model, state, save, policy_meta, resuming) if tc.keep_best else None
     val_cb = ValidationCallback(state, exp.env, seeds, tc.eval_every_env_steps, curve, exp.env.num_robots,
                                 on_row=keeper)
@@ -371,6 +372,7 @@ def _imitate(model: MAPPO, exp: Experiment, tc: TrainConfig) -> tuple[dict | Non
         record["kept_clone"] = {"index": best[1], "success_rate": round(best[0], 4)}
         print(f"train.imitate: keeping clone {best[1]} ({100 * best[0]:.1f} % of its cases; "
               f"0 = the first fit, k = after DAgger round k)", flush=True)
+    record["phase_wall_s"] = round(time.perf_counter() - start, 1)  # collecting, fitting, DAgger, measuring
     return record, data
 
 
@@ -381,14 +383,35 @@ def _record_segment(run: _Run, exp: Experiment, tc: TrainConfig, state: Training
                           init_actor_from=warm_start, imitation=imitation)
 
 
-def _policy_metadata(exp: Experiment, resolved: dict, tc: TrainConfig, state: TrainingState, started_from: dict | None):
-    """A function giving an exported policy's metadata at the current env steps."""
+def _policy_metadata(exp: Experiment, resolved: dict, tc: TrainConfig, state: TrainingState, started_from: dict | None,
+                     cloned: dict | None = None):
+    """A function giving an exported policy's metadata at the current env steps (``wall_s``: PPO's
+    training; a clone phase before it is ``imitation``'s, :func:`imitation_summary`)."""
     def meta() -> dict:
         return dict(method=exp.method, name=exp.name, env=resolved["env"], model=resolved["model"],
                     seed=tc.seed, env_steps=state.env_steps, agent_steps=state.env_steps * exp.env.num_robots,
                     wall_s=round(state.wall_s, 1), git=provenance()["git"],
-                    **({"init_actor_from": started_from} if started_from else {}))
+                    **({"init_actor_from": started_from} if started_from else {}),
+                    **({"imitation": cloned} if cloned else {}))
     return meta
+
+
+def imitation_summary(record: dict | None) -> dict | None:
+    """What a policy's metadata keeps of the clone phase it started from (run.json's ``imitation``):
+    the demonstrator, its cases, the DAgger rounds, the clone kept and the phase's wall seconds
+    (``phase_wall_s``; a record written before it existed: its collecting, fitting and DAgger
+    rounds, without keep_best's measuring rollout, marked ``wall_s_partial``)."""
+    if not record:
+        return None
+    rounds = record.get("dagger") or []
+    wall = record.get("phase_wall_s")
+    partial = wall is None
+    if partial:
+        wall = sum(float(x or 0) for x in (record.get("collect_wall_s"), record.get("wall_s"),
+                                           *(r.get("wall_s") for r in rounds)))
+    return {"demonstrator": record.get("demonstrator"), "episodes": record.get("episodes"),
+            "dagger_rounds": len(rounds), "kept_clone": record.get("kept_clone"), "wall_s": round(float(wall), 1),
+            **({"wall_s_partial": True} if partial else {})}
 
 
 def _best_policy_keeper(run: _Run, model: MAPPO, state: TrainingState, save, policy_meta, resuming: bool):
