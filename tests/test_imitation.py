@@ -89,7 +89,9 @@ def test_a_run_with_imitate_records_it_and_a_resume_does_not_clone_again(tmp_pat
     phase = info["imitation"]["phase_wall_s"]
     assert meta["imitation"] == {"demonstrator": "scripted-macro", "episodes": 2, "dagger_rounds": 1,
                                  "kept_clone": info["imitation"].get("kept_clone"), "wall_s": phase}
-    assert phase >= info["imitation"]["collect_wall_s"] + info["imitation"]["dagger"][0]["wall_s"]
+    # each duration is rounded to 0.1 s: the rounded parts may exceed the rounded whole by up to 0.15 s
+    parts = info["imitation"]["collect_wall_s"] + info["imitation"]["dagger"][0]["wall_s"]
+    assert phase >= parts - 0.15 - 1e-9
     train(exp, tmp_path / "run", env_steps=32)
     assert "train.imitate" not in capsys.readouterr().out
     assert json.loads((out / "final" / "policy.json").read_text())["imitation"] == meta["imitation"]  # resumed
