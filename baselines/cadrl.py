@@ -85,8 +85,10 @@ class CADRLConfig:
     il_safety_space: float = 0.15
     # who demonstrates in imitation: "full" = ORCA seeing every agent (privileged, CrowdNav's
     # practice: the demonstrator is not limited by the robot's sensor); "fov" = ORCA on the
-    # robot's own FOV view. The samples recorded are always the robot's own FOV view.
-    il_demonstrator: Literal["full", "fov"] = "full"
+    # robot's own FOV view; "scripted" = the hand-written FOV-limited policy (baselines/scripted.py,
+    # own view and own memory: the v2 grid's demonstrator). The samples recorded are always the
+    # robot's own FOV view.
+    il_demonstrator: Literal["full", "fov", "scripted"] = "full"
     # --- deep V-learning (CrowdNav train.config) ---
     rl_episodes: int = 10000
     rl_learning_rate: float = 0.001

@@ -1,5 +1,6 @@
 """CADRL training as in CrowdNav (``train.py``, ``utils/trainer.py``, ``utils/explorer.py``):
-imitation learning on ORCA demonstrations, then deep V-learning with ε-greedy exploration.
+imitation learning on ORCA demonstrations (or the hand-written FOV-limited policy's), then deep
+V-learning with ε-greedy exploration.
 
 ``train(experiment, out_dir)`` runs both phases on the experiment's env (forced to
 ``action_mode: direct``) with the numbers of its ``cadrl:`` section (:class:`CADRLConfig`),
@@ -9,7 +10,9 @@ acting on one :class:`Training`:
 1. **Imitation learning.** ``il_episodes`` episodes in which every robot drives with ORCA
    toward its goal on what it sees (its own FOV view: visible humans and robots, with their
    observed velocities as preferred velocities, ORCA radius r + 0.01 + ``il_safety_space``,
-   the humans' other ORCA parameters), through the same dynamics as every method. Each robot
+   the humans' other ORCA parameters; ``il_demonstrator``: ``full`` = ORCA sees everyone, ``fov``
+   = its own view, ``scripted`` = the hand-written FOV-limited policy of :mod:`baselines.scripted`
+   instead of ORCA), through the same dynamics as every method. Each robot
    state is stored with its discounted return Σ_t γ̄^{t−i} r_t, γ̄ = γ^{Δt·v_pref}, for the
    robot trajectories that end in the robot's own terminal event (goal or collision), as
    CrowdNav keeps only success/collision episodes. ``il_epochs`` epochs of SGD
@@ -89,6 +92,7 @@ import yaml
 from baselines.cadrl import (ADDED_KEYS, CHECKPOINT_KIND, CHECKPOINT_VERSION, JOINT_STATE_DIM, CADRLConfig,
                              CADRLPolicy, joint_pairs, make_cadrl_config, make_policy,
                              min_pair_value, neighbour_states, read_checkpoint)
+from baselines.scripted import ScriptedPolicy
 from mrsan.env.config import EnvConfig
 from mrsan.env.parallel_env import CircleCrossingEnv
 from mrsan.env.seeds import TRAIN_SEED_LIMIT
@@ -189,6 +193,39 @@ class OrcaDemonstrator:
             desired[r] = new_vel[0]
         return selfs, others, mask, desired
 
+    def reset(self) -> None:
+        """ORCA keeps nothing between steps."""
+
+    def decide(self, obs, agents, env=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """The robots' views and their direct actions toward ORCA's velocities."""
+        selfs, others, mask, desired = self.desired_velocities(obs, agents, env)
+        return selfs, others, mask, {a: velocity_action(obs[a]["self"][-1], desired[r], self.cfg)
+                                     for r, a in enumerate(agents)}
+
+
+class ScriptedDemonstrator:
+    """Robots drive with the hand-written FOV-limited policy (:mod:`baselines.scripted`, its
+    direct actions) on their own view and its own memory, as in every evaluation of that
+    policy; the recorded ``selfs/others/mask`` are the robot's own view, as for ORCA."""
+
+    def __init__(self, env_cfg: EnvConfig):
+        self.cfg = env_cfg
+        self.policy = ScriptedPolicy(env_cfg)
+
+    def reset(self) -> None:
+        self.policy.reset(self.cfg)  # a new episode: no memory of the last one
+
+    def decide(self, obs, agents, env=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        selfs, others, mask, _ = neighbour_states(obs, agents, self.cfg)
+        return selfs, others, mask, self.policy.act({a: obs[a] for a in agents})
+
+
+def make_demonstrator(env_cfg: EnvConfig, cadrl: CADRLConfig) -> "OrcaDemonstrator | ScriptedDemonstrator":
+    """The imitation phase's demonstrator named by ``cadrl.il_demonstrator``."""
+    if cadrl.il_demonstrator == "scripted":
+        return ScriptedDemonstrator(env_cfg)
+    return OrcaDemonstrator(env_cfg, cadrl.il_safety_space, privileged=cadrl.il_demonstrator == "full")
+
 
 def _true_neighbours(env, R: int) -> tuple[np.ndarray, np.ndarray]:
     """Every human and every other robot, for each robot: [R, M + R - 1, 5] and an all-True mask."""
@@ -222,10 +259,10 @@ def training_reward(env_reward: float, info: dict, cadrl: CADRLConfig, env_cfg: 
 
 
 def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy | None = None,
-                demo: OrcaDemonstrator | None = None, epsilon: float = 0.0,
+                demo: "OrcaDemonstrator | ScriptedDemonstrator | None" = None, epsilon: float = 0.0,
                 rng: np.random.Generator | None = None,
                 cadrl_cfg: CADRLConfig | None = None) -> dict[str, Any]:
-    """One episode driven by ``demo`` (ORCA) or ``policy`` (ε-greedy CADRL).
+    """One episode driven by ``demo`` (ORCA or the hand-written policy) or ``policy`` (ε-greedy CADRL).
 
     Returns per-robot trajectories (``pairs``, ``mask``, ``rewards``, ``terminal``), the
     joint states after the last step (``final_pairs``/``final_mask``), the outcome and the
@@ -234,6 +271,8 @@ def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy |
     cfg = env.cfg
     policy_cfg = cadrl_cfg or (policy.cfg if policy is not None else CADRLConfig())
     obs, _ = env.reset(seed=case_seed)
+    if demo is not None:
+        demo.reset()
     agents = list(env.possible_agents)
     R = len(agents)
     trajs = [{"pairs": [], "mask": [], "rewards": [], "terminal": False} for _ in range(R)]
@@ -243,10 +282,9 @@ def run_episode(env: CircleCrossingEnv, case_seed: int, *, policy: CADRLPolicy |
     while env.agents:
         local = strip_global(obs)
         if demo is not None:
-            selfs, others, mask, desired = demo.desired_velocities(local, agents, env)
+            selfs, others, mask, actions = demo.decide(local, agents, env)
             pairs, _ = joint_pairs(selfs, others, mask)
             parked = np.hypot(selfs[:, 5] - selfs[:, 0], selfs[:, 6] - selfs[:, 1]) < selfs[:, 4]
-            actions = {a: velocity_action(local[a]["self"][-1], desired[r], cfg) for r, a in enumerate(agents)}
         else:
             d = policy.decide(local, agents, epsilon=epsilon, rng=rng)
             actions, pairs, mask, parked = d["actions"], d["pairs"], d["mask"], d["parked"]
@@ -594,9 +632,9 @@ def imitation_phase(t: Training) -> None:
     """ORCA demonstrations into the replay memory (their discounted returns as targets), ``il_epochs``
     epochs of SGD on them, then the target network and the RL optimizer; checkpointed."""
     cfg, c = t.cfg, t.counters
-    t.say(f"cadrl: imitation learning, {cfg.il_episodes} ORCA episodes ({cfg.il_demonstrator} view), "
-          f"{cfg.il_epochs} epochs")
-    demo = OrcaDemonstrator(t.env_cfg, cfg.il_safety_space, privileged=cfg.il_demonstrator == "full")
+    who = "hand-written policy" if cfg.il_demonstrator == "scripted" else f"ORCA ({cfg.il_demonstrator} view)"
+    t.say(f"cadrl: imitation learning, {cfg.il_episodes} episodes of the {who}, {cfg.il_epochs} epochs")
+    demo = make_demonstrator(t.env_cfg, cfg)
     win = Window()
     c.env_steps = 0
     for e in range(cfg.il_episodes):
@@ -608,7 +646,7 @@ def imitation_phase(t: Training) -> None:
             t.memory.push(p, m, v)
     t.progress.append({"phase": "il_demo", "episode": 0, "env_steps": c.env_steps, "wall_s": t.wall(),
                        "epsilon": "", **win.row(), "memory": len(t.memory)})
-    t.say(f"cadrl: ORCA demos: success {win.row()['success_rate']:.2f}, {len(t.memory)} states, {t.wall():.0f} s")
+    t.say(f"cadrl: demonstrations: success {win.row()['success_rate']:.2f}, {len(t.memory)} states, {t.wall():.0f} s")
     il_opt = make_optimizer(t.model, cfg.il_learning_rate, cfg.momentum)
     rng = np.random.default_rng([cfg.seed, PHASE_IL])
     loss = float("nan")

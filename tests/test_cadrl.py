@@ -383,6 +383,33 @@ def test_privileged_demonstrator_sees_everyone_but_records_the_robots_own_view()
         demo.desired_velocities(strip_global(obs), env.possible_agents)
 
 
+def test_scripted_demonstrator_drives_with_the_hand_written_policy_on_its_own_view():
+    from baselines.cadrl import make_cadrl_config, neighbour_states
+    from baselines.cadrl_train import ScriptedDemonstrator, make_demonstrator, run_episode
+    from mrsan.env.config import TABLE1_SETTINGS, make_env_config
+    from mrsan.env.parallel_env import CircleCrossingEnv
+    from mrsan.eval.policy import strip_global
+
+    cfg = make_env_config(TABLE1_SETTINGS["fov90_h10_r3"], action_mode="direct")
+    env = CircleCrossingEnv(cfg)
+    demo = make_demonstrator(cfg, make_cadrl_config(il_demonstrator="scripted"))
+    assert isinstance(demo, ScriptedDemonstrator)
+    fov_orca = make_demonstrator(cfg, make_cadrl_config(il_demonstrator="fov"))
+    cases = [1000 + k for k in range(12)]
+    scripted = [run_episode(env, c, demo=demo) for c in cases]
+    orca = [run_episode(env, c, demo=fov_orca) for c in cases]
+    # on its own wedge the hand-written policy reaches goals that FOV-limited ORCA does not (Table I: ~88 % / 0 %)
+    assert sum(e["outcome"] == "success" for e in scripted) > max(3, sum(e["outcome"] == "success" for e in orca))
+    # its memory starts empty every episode: a case played again after others is played the same way
+    again = run_episode(env, cases[0], demo=demo)
+    assert (again["outcome"], again["steps"]) == (scripted[0]["outcome"], scripted[0]["steps"])
+    obs, _ = env.reset(seed=5)
+    demo.reset()
+    selfs, others, mask, actions = demo.decide(strip_global(obs), env.possible_agents, env)
+    np.testing.assert_array_equal(mask, neighbour_states(strip_global(obs), env.possible_agents, cfg)[2])
+    assert set(actions) == set(env.possible_agents) and all(a.shape == (3,) for a in actions.values())
+
+
 def _migrate(argv):
     import importlib.util
 
