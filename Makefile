@@ -218,8 +218,11 @@ RECIPE90 := --set ppo.bc_coef=5.0 --set train.imitate_log_std=-2.0 --set ppo.lr_
 # S4 (90 deg 10&5) of that recipe: the actor from the same seed's S3 best point, cloned again on 10&5, then PPO
 SEEDS_S4 ?= 0
 # the recipe with the critic reading the actor's features, 3 epochs and exploration log-std -3, and its S4 seeds
+# here; its S4 seeds 1 and 2 are the v2 grid's SAMARL 90 deg 10&5 cells (the same recipe, from the grid's 10&3
+# cells, which rerun this arm's S3 seeds; seed 0's best policy came out byte-identical to this arm's S4 s0)
 SV3STD3 := --set "model.critic_kwargs={local_extractor: actor}" --set ppo.n_epochs=3 --set train.imitate_log_std=-3.0
-SEEDS_S4_SV3 ?= 0 1
+SEEDS_S4_SV3 ?= 0
+V2RUNS := results/runs/table1_v2
 study-90: install
 	@for c in fov90_h10_r3 fov90_h10_r5 fov360_h10_r5; do [ -f $(ST90)/scripted_$$c/summary.json ] || \
 	  $(BIN)/mrsan eval --method scripted --config configs/env/$$c.yaml --out $(ST90)/scripted_$$c --no-progress || exit 1; done
@@ -296,7 +299,8 @@ study-90: install
 	  $(foreach s,0 1 2,bc-dagger5-best-bc5-lin-sv-ep3-std3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3-std3/samarl_S3_s$(s))
 	$(BIN)/mrsan plot curves --out results/figures/study90_s4_curves.png $(foreach s,0 1 2,fov=results/runs/table1/samarl_fov90_h10_r5_s$(s)/train) \
 	  $(foreach s,$(SEEDS_S4),bc-dagger5-best-bc5-lin=$(ST90)/bc-dagger5-best-bc5-lin/samarl_S4_s$(s)) \
-	  $(foreach s,$(SEEDS_S4_SV3),bc-dagger5-best-bc5-lin-sv-ep3-std3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3-std3/samarl_S4_s$(s))
+	  $(foreach s,$(SEEDS_S4_SV3),bc-dagger5-best-bc5-lin-sv-ep3-std3=$(ST90)/bc-dagger5-best-bc5-lin-sv-ep3-std3/samarl_S4_s$(s)) \
+	  $(foreach s,1 2,bc-dagger5-best-bc5-lin-sv-ep3-std3=$(V2RUNS)/samarl_fov90_h10_r5_s$(s)/train)
 	$(BIN)/mrsan bench learn --report --out results/bench/study90.json
 
 demo: install
