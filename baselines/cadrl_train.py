@@ -629,7 +629,7 @@ def _untensored(checkpoint: dict[str, Any]) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------------- phases
 def imitation_phase(t: Training) -> None:
-    """ORCA demonstrations into the replay memory (their discounted returns as targets), ``il_epochs``
+    """The demonstrator's episodes (``il_demonstrator``) into the replay memory (their discounted returns as targets), ``il_epochs``
     epochs of SGD on them, then the target network and the RL optimizer; checkpointed."""
     cfg, c = t.cfg, t.counters
     who = "hand-written policy" if cfg.il_demonstrator == "scripted" else f"ORCA ({cfg.il_demonstrator} view)"
