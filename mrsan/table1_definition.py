@@ -120,8 +120,10 @@ V2_NOTES = (
     "The learned rows of this table were trained by `make reproduce-v2` (`configs/sweeps/table1_v2.yaml`): "
     "at 90° each learned cell first clones the hand-written FOV-limited policy (DAgger, the best of "
     "5 rounds), then trains with PPO under a behaviour-cloning term, with arena features, a turn zone, "
-    "a linear learning rate and a critic warm-up (docs/study_90deg.md); at 360° it is pure RL from "
-    "scratch. Every cell trains 3 PPO epochs, and SAMARL's critic reads the actor's own view. "
+    "a linear learning rate and a critic warm-up (docs/study_90deg.md), with 3 PPO epochs and, for "
+    "SAMARL, a critic that reads the actor's own view. The 360° column is the strict grid's runs (pure RL "
+    "from scratch, 5 epochs), reused: there the study changed nothing, and the 3 epochs lost "
+    "(`results/runs/table1_v2_360_ep3/`). "
     "The learned 90° rows are therefore not pure RL: they start from a hand-designed demonstrator. "
     "The strict table (`results/table1.md`: the paper's protocol, pure RL) stays as it was. ORCA, CADRL "
     "and the hand-written reference are the strict table's evaluations (the perception did not change).",

@@ -470,3 +470,42 @@ def test_method_and_config_set_give_their_cells_their_keys_under_the_curriculum_
         grid.write_text(yaml.safe_dump(raw | {field_name: value}))
         with pytest.raises(ConfigError, match=message):
             load_grid(grid)
+
+
+def test_a_reused_configuration_takes_the_other_grids_done_training_and_evaluates_it_here(tmp_path):
+    from mrsan.sweep.report import runs_report
+    from mrsan.sweep.run import run_sweep
+
+    source = tiny_grid(tmp_path, methods=["samarl"], seeds=[0])
+    assert run_sweep(source, out=tmp_path / "a", live=False) == {"samarl_tiny_s0": "done"}
+    trained = tmp_path / "a" / "samarl_tiny_s0"
+    # the second grid sets 2 epochs for every cell: its reused cells keep the source grid's 1
+    raw = {"name": "second", "methods": ["samarl"], "configs": ["tiny"], "seeds": [0], "eval_episodes": 4,
+           "policy": "best", "set": {"ppo.n_epochs": 2}, "ship": "shipped",
+           "reuse": {"tiny": {"grid": "grid.yaml", "runs": "a"}}}
+    second = tmp_path / "second.yaml"
+    second.write_text(yaml.safe_dump(raw))
+    (cell,) = expand(load_grid(second), second)
+    assert cell.overrides == {} and cell.eval_episodes == 4 and Path(cell.reuse_from).name == "samarl_tiny_s0"
+    assert run_sweep(second, out=tmp_path / "b", live=False) == {"samarl_tiny_s0": "done"}
+    reused = tmp_path / "b" / "samarl_tiny_s0"
+    for f in ("run.json", "curve.csv", "best/policy.zip", "final/policy.zip"):  # the same run, not retrained
+        assert (reused / "train" / f).read_bytes() == (trained / "train" / f).read_bytes()
+    assert yaml.safe_load((reused / "experiment.yaml").read_text())["ppo"]["n_epochs"] == 1
+    done = json.loads((reused / "done.json").read_text())
+    assert Path(done["reused_from"]).name == "samarl_tiny_s0"
+    assert json.loads((reused / "eval" / "summary.json").read_text())["episodes"] == 4  # evaluated here
+    assert (tmp_path / "shipped" / "samarl_tiny.zip").read_bytes() == (trained / "train" / "best" / "policy.zip").read_bytes()
+    (row,) = runs_report(tmp_path / "b")
+    assert row["state"] == "done" and Path(row["reused_from"]).name == "samarl_tiny_s0"
+    # a source that is not done fails the cell with what to run; a bad reuse entry is a one-line error
+    raw["seeds"] = [1]
+    second.write_text(yaml.safe_dump(raw))
+    assert run_sweep(second, out=tmp_path / "b", live=False, retries=0) == {"samarl_tiny_s1": "failed"}
+    assert "which is not done" in (tmp_path / "b" / "samarl_tiny_s1" / "error.txt").read_text()
+    for reuse, message in (({"nope": {"grid": "grid.yaml", "runs": "a"}}, "reuse: configuration 'nope' is not one of"),
+                           ({"tiny": {"grid": "grid.yaml"}}, r"reuse: tiny: must be \{grid"),
+                           ({"tiny": {"grid": "missing.yaml", "runs": "a"}}, "grid file missing.yaml does not exist")):
+        second.write_text(yaml.safe_dump(raw | {"reuse": reuse}))
+        with pytest.raises(ConfigError, match=message):
+            expand(load_grid(second), second)

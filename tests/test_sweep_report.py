@@ -93,7 +93,7 @@ def test_status_writes_runs_md_and_csv_and_trains_nothing(tmp_path, capsys):
     assert cli(["sweep", "grid-not-read.yaml", "--out", str(root), "--status"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("6 cells: 2 done, 1 running, 1 part-way, 1 pending, 1 failed.")
-    assert "| samarl_b_s0 | samarl | b | 0 | part-way | samarl_a_s0 | 1.19e+05 | 5e+05 |" in out
+    assert "| samarl_b_s0 | samarl | b | 0 | part-way | samarl_a_s0 | — | 1.19e+05 | 5e+05 |" in out
     after = sorted(p.relative_to(root) for p in root.rglob("*"))
     assert sorted(set(after) - set(before)) == [Path("runs.csv"), Path("runs.md")]
     assert "| method | config | seed 0 | seed 1 |" in out

@@ -12,8 +12,9 @@ env_steps: 500000
 policy: best
 eval_episodes: 500
 ship: results/checkpoints/v2
-# Every cell: PPO runs 3 epochs over each rollout instead of 5 (issue 29: 1.4x faster for
-# SAMARL; the same PPO settings for every method).
+# Every cell trained here (the 90° columns; the 360° column is reused, below): PPO runs 3 epochs
+# over each rollout instead of 5 (issue 29: 1.4x faster for SAMARL; the same PPO settings for
+# every method).
 set:
   ppo.n_epochs: 3
 # SAMARL's centralized critic reads the actor's view features (detached) instead of running an
@@ -28,7 +29,7 @@ method_set:
 # log-std -3 and the learning rate decayed linearly to 0 at the end of the budget; the critic
 # trains alone for the first 5e4 env steps (the actor is not in the optimizer meanwhile).
 # The 360° column keeps the strict grid's pure RL from scratch (the hand-written policy reaches
-# 78.4 % there, the strict grid's SAMARL 86.5 %), with the two settings above.
+# 78.4 % there, the strict grid's SAMARL 86.5 %).
 config_set:
   fov90_h10_r3: &demonstrations
     ppo.critic_warmup_env_steps: 50000
@@ -46,3 +47,10 @@ config_set:
 # 90° 10&5 starts its actor from the same method and seed's evaluated 90° 10&3 policy, then is
 # cloned again on 10&5 cases and trained as above (the study's S4).
 curriculum: {fov90_h10_r5: fov90_h10_r3}
+# The 360° column is the strict grid's: there the study changed nothing, and the two speed settings
+# above cost learning from scratch (3 seeds with them: SAMARL 80.9 against 86.5 %, SRNN 49.6 against
+# 79.9 %; docs/results.md, "Table I v2"), so its cells take the strict grid's done training runs
+# of the same experiment (copied into this sweep, evaluated here). Those 3-epoch runs are kept in
+# results/runs/table1_v2_360_ep3/.
+reuse:
+  fov360_h10_r5: {grid: configs/sweeps/table1.yaml, runs: results/runs/table1}

@@ -242,7 +242,8 @@ def prepare(cell: Cell, folder: Path) -> None:
                                     "seed": cell.seed, "variant": cell.variant, "group": cell.group,
                                     "experiment": stored_path(cell.experiment), "overrides": cell.overrides,
                                     "env_steps": cell.env_steps, "eval_episodes": cell.eval_episodes,
-                                    "policy": cell.policy, "init_from": cell.init_from})
+                                    "policy": cell.policy, "init_from": cell.init_from,
+                                    "reuse_from": cell.reuse_from})
     write_cell(cell, folder)
 
 
@@ -284,17 +285,20 @@ def main(argv: list[str] | None = None) -> int:
     cell = Cell(**{k: saved[k] for k in ("name", "method", "config", "seed", "variant", "overrides", "env_steps",
                                          "eval_episodes")}, experiment=resolve_stored(saved["experiment"]),
                 policy=saved.get("policy", "final"),  # cells written before `policy` existed: final
-                init_from=saved.get("init_from"))
+                init_from=saved.get("init_from"), reuse_from=saved.get("reuse_from"))
     (out / LOCK_FILE).write_text(f"{os.getpid()} {socket.gethostname()}\n")
     started = time.time()
     try:
         if cell.init_from and not is_done(out.parent / cell.init_from):
             raise CellFailed(f"{cell.name} starts from the policy of {cell.init_from}, which is not done yet")
-        _set_aside_unresumable(out / "train")
-        train = ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
-                 "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
-        if _interrupted(cli(train), train, cell):
-            return INTERRUPTED
+        if cell.reuse_from:
+            take_training(cell, out)
+        else:
+            _set_aside_unresumable(out / "train")
+            train = ["train", str(out / "experiment.yaml"), "--out", str(out / "train"), "--seed", str(cell.seed),
+                     "--no-progress"] + (["--env-steps", str(cell.env_steps)] if cell.env_steps is not None else [])
+            if _interrupted(cli(train), train, cell):
+                return INTERRUPTED
         # the evaluated point, then the last policy too where that is another (policy: best)
         for policy, folder in [(cell.policy, "eval")] + ([("final", LAST_EVAL)] if cell.policy != "final" else []):
             (out / folder / "summary.json").unlink(missing_ok=True)  # a half-written evaluation is redone
@@ -309,6 +313,8 @@ def main(argv: list[str] | None = None) -> int:
                 "host": socket.gethostname()}
         meta = json.loads(_checkpoint(out / "train", cell.policy).with_name(POLICY_META).read_text())
         done.update(policy=cell.policy, policy_env_steps=meta["env_steps"])
+        if cell.reuse_from:
+            done["reused_from"] = cell.reuse_from
         if args.ship:
             done["shipped"] = ship_policy(cell, out, Path(args.ship))
         write_json(out / DONE_FILE, done)
@@ -316,6 +322,32 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         (out / LOCK_FILE).unlink(missing_ok=True)
     return 0
+
+
+def take_training(cell: Cell, out: Path) -> None:
+    """Copy the done training run of ``cell.reuse_from`` (another sweep's cell of the same experiment)
+    into ``out/train``; what ``out/train`` held before, if it is another run, is kept beside it as
+    ``train.replaced-<time>``. A source not done, or trained with other settings than its cell's
+    experiment now, is a CellFailed that says what to run."""
+    source = resolve_stored(cell.reuse_from)
+    if not is_done(source):
+        raise CellFailed(f"{cell.name} reuses the training run of {cell.reuse_from}, which is not done: run the "
+                         "sweep of the grid that `reuse` names into that folder first")
+    stale = stale_keys(cell, source)
+    if stale:
+        raise CellFailed(f"{cell.reuse_from} was trained with other settings than its grid gives now "
+                         f"({'; '.join(stale)}): it cannot stand for {cell.name}")
+    train = out / "train"
+    run_json = RunFolder(source / "train").run_json
+    if train.exists():
+        mine = RunFolder(train).run_json
+        if mine.is_file() and mine.read_bytes() == run_json.read_bytes():
+            return
+        train.rename(train.with_name(f"train.replaced-{time.strftime('%Y%m%d-%H%M%S')}"))
+    partial = out / "train.copying"
+    shutil.rmtree(partial, ignore_errors=True)
+    shutil.copytree(source / "train", partial, ignore=shutil.ignore_patterns("checkpoints", "events.out.tfevents.*"))
+    partial.rename(train)
 
 
 def _interrupted(status: int, command: list[str], cell: Cell) -> bool:

@@ -26,6 +26,14 @@ A grid file names::
                                       #   runs first (a source may start from another: a chain, never a
                                       #   cycle); curriculum_set: {SECTION.KEY: value} applies to them only;
                                       #   methods whose trainer takes no warm start (CADRL) train from scratch
+    reuse: {fov360_h10_r5: {grid: configs/sweeps/table1.yaml, runs: results/runs/table1}}
+                                      # optional: these configurations' cells are not trained here: each is
+                                      #   the cell of the same name that the other grid expands (its experiment
+                                      #   and overrides, its budget; this grid's set, method_set and config_set
+                                      #   do not apply to it), whose done training run in `runs` is copied into
+                                      #   this sweep and evaluated here like any cell (its folder's done.json says
+                                      #   `reused_from`); a source cell not done, or trained with other settings
+                                      #   than its grid's now, fails the cell with what to run
 
 Each cell is one ``mrsan train`` run followed by its ``mrsan eval`` on the test suite, in the
 folder ``<sweep>/<cell name>/``; :func:`expand` lists the cells (the first seed of every
@@ -68,6 +76,7 @@ class GridFile:
     policy: Literal["best", "final"] = "best"
     curriculum: dict[str, str] = field(default_factory=dict)  # configuration -> source configuration
     curriculum_set: dict[str, Any] = field(default_factory=dict)
+    reuse: dict[str, dict[str, str]] = field(default_factory=dict)  # configuration -> {grid, runs}
     cpus_per_cell: float = 1.0            # Ray resources of one cell
     gpus_per_cell: float = 0.0
 
@@ -87,6 +96,7 @@ class Cell:
     eval_episodes: int
     policy: str = "final"                 # learned cells: which policy is evaluated and shipped
     init_from: str | None = None          # the cell (same sweep) whose evaluated policy starts this actor
+    reuse_from: str | None = None         # the done cell folder (another sweep's) whose training this cell takes
 
     @property
     def group(self) -> str:
@@ -140,6 +150,18 @@ def load_grid(path: str | Path) -> GridFile:
                 raise ConfigError(f"{path}: curriculum: {what} {config!r} is not one of configs {list(grid.configs)}")
     for key in grid.curriculum_set:
         _split_key(key, f"{path}: curriculum_set")
+    for config, spec in grid.reuse.items():
+        where = f"{path}: reuse: {config}"
+        if config not in grid.configs:
+            raise ConfigError(f"{path}: reuse: configuration {config!r} is not one of configs {list(grid.configs)}")
+        if not isinstance(spec, dict) or sorted(spec) != ["grid", "runs"] or not all(
+                isinstance(v, str) and v for v in spec.values()):
+            raise ConfigError(f"{where}: must be {{grid: <grid file>, runs: <its sweep folder>}}, got {spec!r}")
+        if config in grid.curriculum:
+            raise ConfigError(f"{where}: a reused configuration is trained by the other grid, so it cannot also "
+                              "start from this grid's curriculum")
+        if grid.grid:
+            raise ConfigError(f"{where}: reuse takes whole cells; it cannot be combined with grid: {list(grid.grid)}")
     curriculum_depth(grid.curriculum, str(path))  # refuses a cycle
     if grid.env_steps is not None and grid.env_steps < 1:
         raise ConfigError(f"{path}: env_steps={grid.env_steps} must be >= 1")
@@ -218,6 +240,9 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
     configs = sorted(grid.configs, key=lambda c: depth.get(c, 0))
     for seed in grid.seeds:
         for method, config, variant in itertools.product(grid.methods, configs, variants):
+            if config in grid.reuse:
+                cells.append(_reused_cell(grid, grid_path, method, config, int(seed)))
+                continue
             experiment = folder / f"{method.replace('-', '_')}_{config}.yaml"
             if not experiment.is_file():
                 raise ConfigError(f"method {method!r} with configuration {config!r} needs the experiment file "
@@ -235,6 +260,28 @@ def expand(grid: GridFile, grid_path: str | Path) -> list[Cell]:
                               experiment, overrides, budget, grid.eval_episodes, grid.policy,
                               f"{method}_{source}{tag}_s{seed}" if source else None))
     return cells
+
+
+def _reused_cell(grid: GridFile, grid_path: str | Path, method: str, config: str, seed: int) -> Cell:
+    """The cell of another grid (``reuse``) that trains this one: its experiment, overrides and budget;
+    this grid's test suite size and evaluated policy; ``reuse_from``: its folder in that grid's sweep."""
+    from mrsan.stored_paths import stored_path
+
+    spec, root = grid.reuse[config], grid_root(grid_path)
+    source_path = root / spec["grid"]
+    where = f"{grid_path}: reuse: {config}"
+    if not source_path.is_file():
+        raise ConfigError(f"{where}: grid file {spec['grid']} does not exist")
+    source = load_grid(source_path)
+    for what, name, listed in (("method", method, source.methods), ("configuration", config, source.configs)):
+        if name not in listed:
+            raise ConfigError(f"{where}: {spec['grid']} has no {what} {name!r} (it has {', '.join(listed)})")
+    if config in source.curriculum or source.grid:
+        raise ConfigError(f"{where}: {spec['grid']} trains {config!r} from a curriculum or over grid: values; "
+                          "only from-scratch cells of one setting can be reused")
+    (cell,) = expand(narrow(source, seeds=[seed], methods=[method], configs=[config]), source_path)
+    return replace(cell, eval_episodes=grid.eval_episodes, policy=grid.policy,
+                   reuse_from=stored_path(root / spec["runs"] / cell.name))
 
 
 def cell_experiment(cell: Cell) -> dict[str, Any]:

@@ -7,7 +7,7 @@ and the last policy's success (``eval_last/``, which a cell of ``policy: best`` 
 (and prints the Markdown): first one line per (method, configuration) with a column per
 seed (test success and training minutes, or how far the run is), then one row per cell of
 ``sweep.json`` with everything known about it, done or not, read from what
-the cell left on disk — ``done.json`` (test success, evaluated point, the evaluating host), the training run's
+the cell left on disk (a cell of a grid's ``reuse`` names the other sweep's training run it took) — ``done.json`` (test success, evaluated point, the evaluating host), the training run's
 ``run.json`` (wall seconds summed over its resumed segments) or, part-way, its last
 checkpoint's state, and the env steps trained so far: the run folder every trainer writes
 (``mrsan.run_folder``), so every method is read alike.
@@ -24,7 +24,7 @@ from typing import Any
 from mrsan.run_folder import RunFolder, read_json
 from mrsan.sweep.cell import DONE_FILE, ERROR_FILE, LAST_EVAL, env_steps_done, holder, is_done
 
-COLUMNS = ("cell", "method", "config", "seed", "state", "starts_from", "env_steps", "budget",
+COLUMNS = ("cell", "method", "config", "seed", "state", "starts_from", "reused_from", "env_steps", "budget",
            "evaluated_point", "test_success_pct", "coll_human_pct", "coll_robot_pct", "timeout_pct",
            "last_success_pct", "train_wall_min", "segments", "eval_host")
 #: failure kinds of the evaluated point (its eval/summary.json metric -> column)
@@ -74,6 +74,7 @@ def cell_row(name: str, cell: dict[str, Any], folder: Path) -> dict[str, Any]:
     return {
         "cell": name, "group": cell.get("group") or cell.get("method"), "method": cell.get("method"), "config": cell.get("config"), "seed": cell.get("seed"),
         "state": _state(folder, env_steps), "starts_from": cell.get("init_from"),
+        "reused_from": cell.get("reuse_from"),
         "env_steps": env_steps or None, "budget": cell.get("env_steps"), "evaluated_point": point,
         "test_success_pct": None if success is None else round(100 * float(success), 1),
         **{column: _pct(metrics.get(metric, {}).get("value")) for metric, column in FAILURES.items()},
