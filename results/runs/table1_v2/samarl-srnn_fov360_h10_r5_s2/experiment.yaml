@@ -4,5 +4,3 @@ env:
   fov_deg: 360
   num_humans: 10
   num_robots: 5
-ppo:
-  n_epochs: 3

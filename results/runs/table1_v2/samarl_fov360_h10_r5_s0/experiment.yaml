@@ -6,6 +6,4 @@ env:
   num_robots: 5
 model:
   critic_kwargs:
-    local_extractor: actor
-ppo:
-  n_epochs: 3
+    local_extractor: st_transformer

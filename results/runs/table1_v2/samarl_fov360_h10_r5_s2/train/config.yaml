@@ -24,11 +24,9 @@ env:
   rotate_in_place_speed: 0.05
   action_mode: macro
   decision_interval: 2
-  macro_turn_zone: 0.0
   fov_deg: 360.0
   sensor_range: 10.0
   perception: fov
-  belief_forget_s: 3.0
   history: 5
   gamma: 0.99
   reward_all_reached: 5.0
@@ -37,13 +35,12 @@ env:
   discomfort_dist: 0.45
   discomfort_min_penalty: -5.0
   progress_weight: 2.0
-  progress_shaping: paper
 model:
   extractor: st_transformer
   extractor_kwargs: {}
   centralized_critic: true
   critic_kwargs:
-    local_extractor: actor
+    local_extractor: st_transformer
   pi_layers:
   - 64
   vf_layers:
@@ -54,7 +51,7 @@ ppo:
   learning_rate: 0.00025
   lr_schedule: constant
   n_steps: 32
-  n_epochs: 3
+  n_epochs: 5
   minibatches: 8
   clip_range: 0.2
   ent_coef: 0.01
@@ -67,8 +64,6 @@ ppo:
   semi_mdp_discount: true
   critic_warmup_env_steps: 0
   target_kl: null
-  bc_coef: 0.0
-  value_norm: false
 train:
   env_steps: 500000
   num_copies: 16
@@ -84,11 +79,3 @@ train:
   compile: false
   init_actor_from: null
   keep_best: true
-  imitate: null
-  imitate_episodes: 300
-  imitate_epochs: 5
-  imitate_lr: 0.001
-  imitate_log_std: -1.2
-  imitate_dagger: 0
-  imitate_keep_best: false
-  imitate_lr_schedule: constant

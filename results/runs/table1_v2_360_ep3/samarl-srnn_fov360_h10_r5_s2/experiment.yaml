@@ -1,0 +1,8 @@
+name: samarl-srnn_fov360_h10_r5_s2
+method: samarl-srnn
+env:
+  fov_deg: 360
+  num_humans: 10
+  num_robots: 5
+ppo:
+  n_epochs: 3
