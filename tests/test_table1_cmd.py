@@ -76,6 +76,17 @@ def test_table1_writes_the_v2_table_beside_the_strict_one_from_the_v2_checkpoint
     assert set(done.loc[done["method"] == "orca", "folder"].map(lambda f: Path(f).parent.name)) == {"eval"}
     again = _table1(tmp_path, tmp_path, *args)
     assert again.count("(v2): no checkpoint") == 8 and again.count("(v2): cached") == 1
+    # the same checkpoint bytes in the strict table: the v2 cell takes its episodes, not played again
+    for suffix in (".zip", ".json"):
+        shutil.copy(ck / "v2" / f"samarl_fov90_h10_r3{suffix}", ck / f"samarl_fov90_h10_r3{suffix}")
+    shutil.rmtree(tmp_path / "eval" / "v2" / "samarl_fov90_h10_r3")
+    out = _table1(tmp_path, tmp_path, *args)
+    strict_cell, v2_cell = tmp_path / "eval" / "samarl_fov90_h10_r3", tmp_path / "eval" / "v2" / "samarl_fov90_h10_r3"
+    assert f"samarl on fov90_h10_r3 (v2): same episodes as {strict_cell}" in out
+    assert (v2_cell / "episodes.csv").read_bytes() == (strict_cell / "episodes.csv").read_bytes()
+    assert json.loads((v2_cell / "run.json").read_text())["checkpoint"] == str(ck / "v2" / "samarl_fov90_h10_r3.zip")
+    assert (tmp_path / "t" / "table1_v2.md").read_text() == v2
+    assert _table1(tmp_path, tmp_path, *args).count("(v2): cached") == 1
 
 
 def test_table1_rejects_bad_checkpoint_overrides(tmp_path):

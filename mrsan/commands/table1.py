@@ -171,6 +171,24 @@ def derive_full_view(base: Path, folder: Path, method: str) -> None:
     write_json(folder / "run.json", run)
 
 
+def copy_evaluation(base: Path, folder: Path, checkpoint: Path | None) -> None:
+    """Write ``folder`` from ``base``, the evaluation of a byte-identical checkpoint with the same
+    suite and code (the v2 table's cells that are the strict table's runs): its episodes as they
+    are, its run record naming this cell's checkpoint file and where the episodes come from."""
+    from mrsan.run_info import write_atomic
+    from mrsan.stored_paths import stored_path
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("episodes.csv", "summary.json", "summary.md"):
+        if (base / name).is_file():
+            write_atomic(folder / name, (base / name).read_text())
+    run = json.loads((base / "run.json").read_text())
+    run.update(checkpoint=stored_path(checkpoint) if checkpoint else None,
+               derived_from={"folder": stored_path(base), "reason": "the same checkpoint bytes, test suite and "
+                             "code: the same episodes (evaluation is deterministic)"})
+    write_json(folder / "run.json", run)
+
+
 def cached(folder: Path, key: dict) -> bool:
     try:
         saved = json.loads((folder / CELL_FILE).read_text())
@@ -193,10 +211,12 @@ def checkpoint_file(path: str | Path) -> Path:
 
 def evaluate_cells(args: argparse.Namespace, methods: list[str], checkpoints: Path, eval_dir: Path,
                    overrides: dict[tuple[str, str], str], shared: dict[tuple[str, str], list[Path]] | None = None,
-                   tag: str = "") -> list[Path] | int:
+                   tag: str = "", evaluated: list[Path] | None = None) -> list[Path] | int:
     """Evaluate (or find cached) every cell of one table; its evaluation folders, or ``mrsan eval``'s
     non-zero exit code. ``shared`` gives the cells of rows taken from another table as they are
-    (the v2 table's non-learned rows: the strict table's folders)."""
+    (the v2 table's non-learned rows: the strict table's folders); a cell whose key (checkpoint
+    bytes, suite, code) is that of one of the folders ``evaluated`` takes its episodes
+    (:func:`copy_evaluation`) instead of playing them again."""
     from mrsan.cli import main as cli
     from mrsan.table1_definition import METHODS
 
@@ -236,6 +256,14 @@ def evaluate_cells(args: argparse.Namespace, methods: list[str], checkpoints: Pa
                     continue
                 if cached(folder, key) and not (args.fresh and method in methods):
                     print(f"{name}: cached ({folder}; same checkpoint, suite and code)")
+                    cells.append(folder)
+                    continue
+                same = [base for base in evaluated or [] if cached(base, key)]
+                if same:
+                    (folder / CELL_FILE).unlink(missing_ok=True)
+                    copy_evaluation(same[0], folder, ckpt)
+                    write_json(folder / CELL_FILE, key)
+                    print(f"{name}: same episodes as {same[0]} (the same checkpoint bytes)")
                     cells.append(folder)
                     continue
                 if method not in methods:
@@ -293,7 +321,8 @@ def run(args: argparse.Namespace) -> int:
         for config in TABLE1_SETTINGS:
             if method not in LEARNED:
                 shared.setdefault((method, config), [])
-    v2_cells = evaluate_cells(args, methods, v2_checkpoints, eval_dir / V2_FOLDER, {}, shared, tag=" (v2)")
+    v2_cells = evaluate_cells(args, methods, v2_checkpoints, eval_dir / V2_FOLDER, {}, shared, tag=" (v2)",
+                              evaluated=cells)
     if isinstance(v2_cells, int):
         return v2_cells
     notes = [arg for note in V2_NOTES for arg in ("--note", note)]
