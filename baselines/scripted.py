@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
+from numba import njit
 
 from mrsan.env.config import EnvConfig
 from mrsan.eval.behaviour import band_radius
@@ -93,6 +94,59 @@ def _wrap(a):
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+@njit(cache=True)
+def _remember_kernel(pos, vel, radius, seen_t, rows, mask, has_visible, px, py, th, t, memory_s, clamp, band,
+                     sensor_range, half_fov, full_view, margin_rate):
+    """One frame into one memory (``pos``, ``vel``, ``radius``, ``seen_t`` updated in place).
+
+    An entity seen now is stored at its absolute position. A remembered one is moved at its
+    last velocity for its age, and humans (``clamp``) are kept within ``band`` of the centre.
+    A memory is forgotten when its predicted position lies in the wedge (or beyond the range)
+    while nothing is seen there, or when it is older than ``memory_s``. Returns the known
+    entities (mask), every slot's predicted position and its extra margin (``margin_rate``
+    per second of age; 0 when seen now)."""
+    n = rows.shape[0]
+    known = np.zeros(n, np.bool_)
+    pred = np.empty((n, 2))
+    margin = np.empty(n)
+    for i in range(n):
+        vis = mask[i] > 0.5
+        if has_visible:  # perception: belief rows say whether they are seen now
+            vis = vis and rows[i, E_VISIBLE] > 0.5
+        if vis:
+            pos[i, 0] = rows[i, E_PX] + px
+            pos[i, 1] = rows[i, E_PY] + py
+            vel[i, 0] = rows[i, E_VX]
+            vel[i, 1] = rows[i, E_VY]
+            radius[i] = rows[i, E_RADIUS]
+            seen_t[i] = t
+        age = t - seen_t[i]
+        remembered = not np.isnan(seen_t[i])
+        k = remembered and age <= memory_s
+        a = 0.0 if np.isnan(age) else age
+        x = pos[i, 0] + vel[i, 0] * a
+        y = pos[i, 1] + vel[i, 1] * a
+        if clamp:  # humans never leave the circle
+            r = np.hypot(x, y)
+            if r > band:
+                f = band / r
+                x *= f
+                y *= f
+        pred[i, 0] = x
+        pred[i, 1] = y
+        dx = x - px
+        dy = y - py
+        dist = np.hypot(dx, dy)
+        bearing = abs((np.arctan2(dy, dx) - th + math.pi) % (2 * math.pi) - math.pi)
+        in_wedge = dist <= sensor_range and (bearing <= half_fov or full_view)
+        stale = k and not vis and (in_wedge or dist > sensor_range)
+        if stale or (remembered and age > memory_s):
+            seen_t[i] = np.nan
+        known[i] = k and not stale
+        margin[i] = 0.0 if vis else margin_rate * a
+    return known, pred, margin
+
+
 class ScriptedPolicy(Policy):
     """Hand-written FOV-limited lane policy (see the module docstring)."""
 
@@ -135,31 +189,10 @@ class ScriptedPolicy(Policy):
         """Update ``mem`` from one frame; return the known entities now: absolute positions,
         velocities, radii and extra margins (visible: 0; remembered: growing with age)."""
         cfg, p = self.env_cfg, self.params
-        vis = mask > 0.5
-        if rows.shape[1] > E_VISIBLE:  # perception: belief rows say whether they are seen now
-            vis &= rows[:, E_VISIBLE] > 0.5
-        px, py, th = me[S_PX], me[S_PY], me[S_THETA]
-        mem.pos[vis, 0] = rows[vis, E_PX] + px
-        mem.pos[vis, 1] = rows[vis, E_PY] + py
-        mem.vel[vis] = rows[vis][:, [E_VX, E_VY]]
-        mem.radius[vis] = rows[vis, E_RADIUS]
-        mem.seen_t[vis] = t
-        age = t - mem.seen_t
-        known = ~np.isnan(mem.seen_t) & (age <= p.memory_s)
-        pred = mem.pos + mem.vel * np.where(np.isnan(age), 0.0, age)[:, None]
-        if clamp:  # humans never leave the circle
-            r = np.hypot(pred[:, 0], pred[:, 1])
-            out = r > self._band
-            pred[out] *= (self._band / r[out])[:, None]
-        # forget a memory that should be in view now but is not seen
-        d = pred - np.array([px, py])
-        dist = np.hypot(d[:, 0], d[:, 1])
-        bearing = np.abs(_wrap(np.arctan2(d[:, 1], d[:, 0]) - th))
-        in_wedge = (dist <= cfg.sensor_range) & ((bearing <= math.radians(cfg.fov_deg) / 2) | (cfg.fov_deg >= 360))
-        stale = known & ~vis & (in_wedge | (dist > cfg.sensor_range))
-        mem.seen_t[stale | (~np.isnan(mem.seen_t) & (age > p.memory_s))] = np.nan
-        known &= ~stale
-        margin = np.where(vis, 0.0, p.margin_rate * np.nan_to_num(age))
+        known, pred, margin = _remember_kernel(
+            mem.pos, mem.vel, mem.radius, mem.seen_t, rows, mask, rows.shape[1] > E_VISIBLE,
+            me[S_PX], me[S_PY], me[S_THETA], t, p.memory_s, clamp, self._band, cfg.sensor_range,
+            math.radians(cfg.fov_deg) / 2, cfg.fov_deg >= 360, p.margin_rate)
         return pred[known], mem.vel[known], mem.radius[known], margin[known]
 
     # ---------------------------------------------------------------- planning

@@ -72,3 +72,24 @@ def test_full_view_variant_uses_same_cases():
     a = evaluate("orca-full", None, SMALL.replace(fov_deg=90.0), seeds, progress=False)
     assert list(a["seed"]) == list(seeds) and set(a["method"]) == {"orca-full"}
     assert np.isfinite(a["t_min_0"]).all()
+
+
+def test_a_shared_pool_gives_the_rows_of_a_fresh_one_and_starts_once():
+    from mrsan.eval import runner
+
+    seeds = make_suite(SMALL, 6).seeds
+    fresh = evaluate("orca", None, SMALL, seeds, workers=2, progress=False)
+    full = evaluate("orca-full", None, SMALL, seeds, workers=1, progress=False)
+    with runner.shared_workers(2):
+        assert runner._SHARED_POOL is not None and runner._SHARED_POOL.pool is None  # started when needed
+        a = evaluate("orca", None, SMALL, seeds, workers=2, progress=False)
+        pool = runner._SHARED_POOL.pool
+        b = evaluate("orca-full", None, SMALL, seeds, workers=2, progress=False)  # another policy, same workers
+        assert runner._SHARED_POOL.pool is pool
+        again = evaluate("orca", None, SMALL, seeds, workers=2, progress=False)
+        with runner.shared_workers(2):  # a nested block lends the outer pool
+            assert runner._SHARED_POOL.pool is pool
+    assert runner._SHARED_POOL is None
+    pd.testing.assert_frame_equal(a, fresh)
+    pd.testing.assert_frame_equal(again, fresh)
+    pd.testing.assert_frame_equal(b, full)

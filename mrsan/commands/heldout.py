@@ -25,6 +25,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mrsan.eval.runner import shared_workers
+
+    with shared_workers(args.workers):  # the workers start once for every cell, not once per cell
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from mrsan.cli import main as cli
     from mrsan.commands.table1 import CELL_FILE, cached, cell_key
     from mrsan.eval import heldout as heldout_module

@@ -292,6 +292,13 @@ def has_learned_checkpoint(folder: Path) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mrsan.eval.runner import shared_workers
+
+    with shared_workers(args.workers):  # the workers start once for every cell, not once per cell
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from mrsan.cli import main as cli
     from mrsan.table1_definition import LEARNED, METHODS, V2_FOLDER, V2_NOTES, V2_SUFFIX, V2_TITLE
 

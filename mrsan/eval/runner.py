@@ -6,7 +6,11 @@ overrides, e.g. ``perception: full``), and plays every seed: the policy sees onl
 ``strip_global(obs)``. With ``workers > 1`` the seeds are split into contiguous chunks
 played by a ``spawn`` process pool; every worker gets (method, checkpoint, env config
 dict, chunk), never live objects, and the rows come back in the order of ``seeds``, so
-any worker count gives the same table.
+any worker count gives the same table. Inside ``with shared_workers(n):`` every
+``evaluate(..., workers=n)`` uses one pool kept for the whole block, so a command that
+evaluates many cells (``mrsan table1``, ``mrsan heldout``) starts its workers, and imports
+torch and numba in them, once instead of once per cell; a worker keeps the last policy it
+loaded, as one process with ``workers=1`` keeps its policy for every seed.
 
 Episode row (``ROW_COLUMNS`` then, for every robot i = 0 … N−1, ``ROBOT_COLUMNS``
 suffixed ``_i``; a CSV holds one configuration so N is fixed):
@@ -25,10 +29,13 @@ suffixed ``_i``; a CSV holds one configuration so N is fixed):
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
+import os
 import sys
 import multiprocessing as mp
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 import pandas as pd
@@ -154,13 +161,68 @@ def _one_torch_thread() -> None:
         sys.modules["torch"].set_num_threads(1)
 
 
+class _SharedPool:
+    """The pool a ``shared_workers`` block lends its evaluations, started at its first use."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.pool = None
+
+    def get(self):
+        if self.pool is None:
+            self.pool = mp.get_context("spawn").Pool(self.workers)
+        return self.pool
+
+
+#: the open ``shared_workers`` block's pool (None: no block is open)
+_SHARED_POOL: _SharedPool | None = None
+#: a worker's last loaded policy: (its key, the policy, the env config it plays)
+_WORKER_POLICY: tuple[tuple, Policy, EnvConfig] | None = None
+
+
+@contextlib.contextmanager
+def shared_workers(workers: int) -> Iterator[None]:
+    """Keep one ``spawn`` pool of ``workers`` processes, started when first needed, for every
+    ``evaluate(..., workers=workers)`` inside the block (nested blocks use the outer pool).
+    Rows are the same as with a fresh pool per call: each job still carries (method,
+    checkpoint, env config, seeds)."""
+    global _SHARED_POOL
+    if workers <= 1 or _SHARED_POOL is not None:
+        yield
+        return
+    _SHARED_POOL = shared = _SharedPool(workers)
+    try:
+        yield
+    finally:
+        _SHARED_POOL = None
+        if shared.pool is not None:
+            shared.pool.terminate()  # as ``with Pool()`` does: every job of the block has returned
+            shared.pool.join()
+
+
+def _policy_key(method: str, checkpoint: str | None, cfg_dict: dict) -> tuple:
+    """What decides a loaded policy: method, env config and the checkpoint file's identity
+    (path, size, modification time: a file rewritten under the same name is loaded again)."""
+    stat = None
+    if checkpoint is not None and os.path.exists(checkpoint):
+        st = os.stat(checkpoint)
+        stat = (st.st_size, st.st_mtime_ns)
+    return method, checkpoint, stat, json.dumps(cfg_dict, sort_keys=True, default=str)
+
+
 def _run_chunk(job: tuple[str, str | None, dict, Sequence[int], str]) -> list[dict[str, Any]]:
     """Worker entry point: (method, checkpoint, env cfg dict, seeds, config name) -> rows."""
+    global _WORKER_POLICY
     method, checkpoint, cfg_dict, seeds, name = job
-    env_cfg = make_env_config(cfg_dict)
-    policy = load_policy(method, checkpoint, env_cfg)
+    key = _policy_key(method, checkpoint, cfg_dict)
+    if _WORKER_POLICY is None or _WORKER_POLICY[0] != key:
+        _WORKER_POLICY = None  # drop the old policy before loading the next
+        env_cfg = make_env_config(cfg_dict)
+        policy = load_policy(method, checkpoint, env_cfg)
+        _WORKER_POLICY = (key, policy, episode_env_config(method, env_cfg, policy))
     _one_torch_thread()
-    return _play(policy, episode_env_config(method, env_cfg, policy), seeds, method, name)
+    _, policy, cfg = _WORKER_POLICY
+    return _play(policy, cfg, seeds, method, name)
 
 
 def _play(policy: Policy, cfg: EnvConfig, seeds: Sequence[int], method: str, name: str) -> list[dict[str, Any]]:
@@ -201,14 +263,18 @@ def evaluate(method: str, checkpoint: str | None, env_cfg: EnvConfig, seeds: Ite
             import dataclasses
 
             # fail fast (in this process, one clear line) if the method cannot load
-            load_policy(method, checkpoint, env_cfg)
+            probe = load_policy(method, checkpoint, env_cfg)
             cfg_dict = dataclasses.asdict(env_cfg)
             size = max(1, min(25, math.ceil(len(seeds) / (workers * 4))))
-            if getattr(load_policy(method, checkpoint, env_cfg), "supports_batch", False):
+            if getattr(probe, "supports_batch", False):
                 size = BATCH_EPISODES  # the same batches as with one worker
+            del probe
             jobs = [(method, checkpoint, cfg_dict, c, name) for c in _chunks(seeds, size)]
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(min(workers, len(jobs))) as pool:
+            with contextlib.ExitStack() as stack:
+                if _SHARED_POOL is not None and _SHARED_POOL.workers == workers:
+                    pool = _SHARED_POOL.get()
+                else:
+                    pool = stack.enter_context(mp.get_context("spawn").Pool(min(workers, len(jobs))))
                 for chunk_rows in pool.imap(_run_chunk, jobs):  # imap keeps the job order
                     rows.extend(chunk_rows)
                     bar.update(len(chunk_rows))
