@@ -316,7 +316,8 @@ class MAPPOPolicy(ActorCriticPolicy):
         padded = -(-rows // MIN_PREDICT_ROWS) * MIN_PREDICT_ROWS
         if rows < padded:  # repeat the last row: batch-size-independent rounding
             x = {k: np.concatenate([v, np.repeat(v[-1:], padded - rows, axis=0)]) for k, v in x.items()}
-        self.set_training_mode(False)
+        if self.training:  # set_training_mode walks every module: once, not once per decision
+            self.set_training_mode(False)
         with torch.no_grad():
             act = self.actor_forward(x, deterministic=deterministic).cpu().numpy()
         act = act[:rows].reshape((-1, *self.action_space.shape))
