@@ -93,3 +93,24 @@ def test_a_shared_pool_gives_the_rows_of_a_fresh_one_and_starts_once():
     pd.testing.assert_frame_equal(a, fresh)
     pd.testing.assert_frame_equal(again, fresh)
     pd.testing.assert_frame_equal(b, full)
+
+
+def test_a_worker_keeps_its_policy_only_for_the_same_method_config_and_checkpoint_file(tmp_path):
+    import dataclasses
+
+    from mrsan.eval import runner
+
+    seeds = list(make_suite(SMALL, 2).seeds)
+    job = ("orca", None, dataclasses.asdict(SMALL), seeds, "small")
+    first = runner._run_chunk(job)
+    kept = runner._WORKER_POLICY[1]
+    assert runner._run_chunk(job) == first and runner._WORKER_POLICY[1] is kept
+    other = dataclasses.asdict(SMALL.replace(num_humans=3))
+    runner._run_chunk(("orca", None, other, seeds, "small"))
+    assert runner._WORKER_POLICY[1] is not kept
+    # a checkpoint rewritten under the same name is another policy
+    ckpt = tmp_path / "policy.zip"
+    ckpt.write_bytes(b"a")
+    before = runner._policy_key("samarl", str(ckpt), other)
+    ckpt.write_bytes(b"bb")
+    assert runner._policy_key("samarl", str(ckpt), other) != before
