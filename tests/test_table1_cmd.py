@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from mrsan import cli
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -50,7 +52,7 @@ def test_table1_from_anywhere_caches_cells_and_takes_a_users_checkpoint(tmp_path
     assert not ((table["method"] == "samarl") & (table["status"] == "evaluated")).any()
 
 
-def test_table1_writes_the_v2_table_beside_the_strict_one_from_the_v2_checkpoints(tmp_path):
+def test_table1_writes_the_v2_table_beside_the_strict_one_from_the_v2_checkpoints(tmp_path, capsys):
     """Learned v2 checkpoints in <checkpoints>/v2/: their rows evaluated into <eval>/v2/, the
     non-learned rows shared with the strict table (not evaluated again), the strict table unchanged."""
     ck = tmp_path / "ck"
@@ -87,6 +89,15 @@ def test_table1_writes_the_v2_table_beside_the_strict_one_from_the_v2_checkpoint
     assert json.loads((v2_cell / "run.json").read_text())["checkpoint"] == str(ck / "v2" / "samarl_fov90_h10_r3.zip")
     assert (tmp_path / "t" / "table1_v2.md").read_text() == v2
     assert _table1(tmp_path, tmp_path, *args).count("(v2): cached") == 1
+    # such a copied cell is a row of its own for mrsan heldout (its own checkpoint file)
+    assert cli.main(["heldout", str(v2_cell), "--episodes", "2", "--workers", "1", "--eval-dir",
+                     str(tmp_path / "held"), "--out", str(tmp_path / "held" / "cmp")]) == 0
+    held_run = json.loads((tmp_path / "held" / "v2-samarl_fov90_h10_r3" / "run.json").read_text())
+    assert held_run["checkpoint"] == str(ck / "v2" / "samarl_fov90_h10_r3.zip")
+    # a privileged row derived from its FOV row would repeat that row: refused, naming the row to pass
+    assert cli.main(["heldout", str(tmp_path / "eval" / "orca-full_fov360_h10_r5"), "--workers", "1", "--eval-dir",
+                     str(tmp_path / "held"), "--out", str(tmp_path / "held" / "cmp2")]) == 2
+    assert "orca-full_fov360_h10_r5 is derived from" in capsys.readouterr().err
 
 
 def test_table1_rejects_bad_checkpoint_overrides(tmp_path):

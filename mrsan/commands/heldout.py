@@ -47,7 +47,9 @@ def _run(args: argparse.Namespace) -> int:
         kind = run_info.get("suite", {}).get("kind", "test")
         if kind != "test":
             raise ValueError(f"{d} was evaluated on the {kind} suite; mrsan heldout compares test-suite evaluations")
-        if run_info.get("derived_from"):
+        if run_info.get("derived_from") and run_info.get("privileged"):
+            # a privileged row derived from its FOV row (360°) would repeat that row's episodes; a cell
+            # copied from the same checkpoint bytes (table1's copy_evaluation) is evaluated as itself
             raise ValueError(f"{d} is derived from {run_info['derived_from']['folder']}; pass that folder instead")
         test = json.loads((d / "summary.json").read_text())
         episodes = args.episodes or int(test["episodes"])
