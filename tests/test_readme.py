@@ -1,5 +1,6 @@
 """The documentation's tables are the ones the commands write, not hand-edited copies of them:
-Table I in README.md and docs/results.md (`make table1` → results/table1.md), and the per-run
+Table I in README.md and docs/results.md (`make table1` → results/table1.md, then
+results/table1_v2.md where a page shows Table I v2 too), and the per-run
 tables of the two sweeps in docs/results.md (`mrsan sweep … --status` →
 results/runs/{table1,cadrl}/runs.md); and the README links every docs page."""
 
@@ -42,6 +43,11 @@ def _check_table1(*page: str):
     assert len(table1) == 1 and shown[:1] == table1, (
         f"{name}'s Table I differs from results/table1.md (written by `make table1`); "
         f"copy the table from results/table1.md into {name}")
+    # a second one, where the page shows it, is Table I v2
+    v2 = tables(_read("results", "table1_v2.md"), TABLE1_HEADER)
+    assert len(shown) <= 2 and shown[1:] in ([], v2), (
+        f"{name}'s second Table I differs from results/table1_v2.md (written by `make table1`); "
+        f"copy the table from results/table1_v2.md into {name}")
 
 
 def test_readme_table1_matches_results_table1():
